@@ -1,0 +1,19 @@
+"""Blender operators: thin wrappers that convert data through ``bridge`` and call ``core``."""
+
+import bpy
+
+from . import inbetween
+
+_modules = (inbetween,)
+
+
+def register():
+    for module in _modules:
+        for cls in module.classes:
+            bpy.utils.register_class(cls)
+
+
+def unregister():
+    for module in reversed(_modules):
+        for cls in reversed(module.classes):
+            bpy.utils.unregister_class(cls)
