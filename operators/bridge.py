@@ -135,6 +135,12 @@ def keyed_frames(target):
     return sorted(frames)
 
 
+def select_pose_bone(pose_bone, state):
+    """Select or deselect a pose bone: 5.0+ keeps selection on the PoseBone, 4.5 on its Bone."""
+    owner = pose_bone if "select" in pose_bone.bl_rna.properties else pose_bone.bone
+    owner.select = state
+
+
 def sample_basis_matrices(scene, targets, frames):
     """``matrix_basis`` of every target at every frame: ``(len(targets), len(frames), 4, 4)``.
 

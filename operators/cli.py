@@ -9,6 +9,8 @@ import sys
 
 import bpy
 
+from . import bridge
+
 COMMAND = "logexp"
 _handle = None
 
@@ -66,7 +68,7 @@ def _run_inbetween(args):
         with bpy.context.temp_override(**override):
             bpy.ops.object.mode_set(mode="POSE")
         for pb in obj.pose.bones:
-            pb.bone.select = pb.name in args.bone
+            bridge.select_pose_bone(pb, pb.name in args.bone)
         override["selected_pose_bones"] = [obj.pose.bones[b] for b in args.bone]
     with bpy.context.temp_override(**override):
         if args.bone and bpy.context.mode != "POSE":
