@@ -73,13 +73,17 @@ def _run_inbetween(args):
     with bpy.context.temp_override(**override):
         if args.bone and bpy.context.mode != "POSE":
             return _fail("could not enter Pose Mode")
-        result = bpy.ops.logexp.inbetween(
-            frame_start=args.frames[0], frame_end=args.frames[1], step=args.step,
-            method=args.method.upper(), timing=args.timing.upper())
-        if args.bone:
-            bpy.ops.object.mode_set(mode="OBJECT")
+        try:
+            result = bpy.ops.logexp.inbetween(
+                frame_start=args.frames[0], frame_end=args.frames[1], step=args.step,
+                method=args.method.upper(), timing=args.timing.upper())
+        except RuntimeError as err:  # bpy.ops raises the operator's error report
+            return _fail(str(err).removeprefix("Error: ").strip())
+        finally:
+            if args.bone:
+                bpy.ops.object.mode_set(mode="OBJECT")
     if result != {"FINISHED"}:
-        return _fail("in-betweens were not inserted (see the report above)")
+        return _fail("in-betweens were not inserted")
     bpy.ops.wm.save_as_mainfile(filepath=args.output, copy=True)
     print(f"logexp: wrote {args.output}")
     return 0
