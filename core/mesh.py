@@ -1,0 +1,131 @@
+"""Operators on triangle meshes: areas, normals, frames, per-face maps, components.
+
+Meshes are ``V (n, 3)`` float64 and ``F (m, 3)`` int64. Per-face arithmetic is vectorised
+over faces; the heavy linear algebra is libigl's (cotangent Laplacian, gradient).
+"""
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from . import _checks
+
+
+def check(V, F):
+    """Validate and coerce a triangle mesh; returns ``(V float64 (n, 3), F int64 (m, 3))``."""
+    V = _checks.batch(V, (3,), "V")
+    if V.ndim != 2:
+        raise ValueError(f"V: expected shape (n, 3), got {V.shape}")
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise ValueError(f"F: expected shape (m, 3) of vertex indices, got {F.shape}")
+    if F.size and not np.issubdtype(F.dtype, np.integer):
+        raise ValueError("F: expected integer vertex indices")
+    F = F.astype(np.int64, copy=False)
+    if F.size and (F.min() < 0 or F.max() >= len(V)):
+        raise ValueError(f"F: vertex index out of range 0..{len(V) - 1}")
+    return V, F
+
+
+def _edges(V, F):
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return p0, p1 - p0, p2 - p0
+
+
+def face_areas(V, F):
+    """Areas of the faces, (m,)."""
+    _, e1, e2 = _edges(V, F)
+    return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+
+
+def face_normals(V, F):
+    """Unit normals of the faces, (m, 3); zero for degenerate faces."""
+    _, e1, e2 = _edges(V, F)
+    n = np.cross(e1, e2)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(length > 0, length, 1.0)
+
+
+def degenerate_faces(V, F, rel_tol=1e-12):
+    """Faces whose area is below ``rel_tol`` times the squared bounding-box diagonal (m,)."""
+    diag2 = float(np.sum(np.ptp(V, axis=0) ** 2)) if len(V) else 0.0
+    return face_areas(V, F) <= rel_tol * max(diag2, 1e-300)
+
+
+def frames(V, F):
+    """Fourth-vertex frames ``E = [e1, e2, n / sqrt|n|]`` (Sumner and Popovic), (m, 3, 3).
+
+    Columns are the two edge vectors from the first corner and the scaled normal, so for two
+    triangles ``E_q E_p^-1`` is the unique linear map taking one onto the other and scaling
+    the normal direction by the square root of the area ratio.
+    """
+    _, e1, e2 = _edges(V, F)
+    n = np.cross(e1, e2)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = n / np.sqrt(np.where(length > 0, length, 1.0))
+    return np.stack([e1, e2, n], axis=2)
+
+
+def affine_maps(V_from, V_to, F):
+    """Linear parts ``A_f = E_to E_from^-1`` of the per-face maps between two poses, (m, 3, 3).
+
+    Degenerate faces in ``V_from`` have no map: mask them out first (``degenerate_faces``).
+    """
+    E_from = frames(V_from, F)
+    E_to = frames(V_to, F)
+    return E_to @ np.linalg.inv(E_from)
+
+
+def vertex_components(n, F):
+    """Connected components over the faces: ``(count, labels (n,))``; a loose vertex is a
+    component of its own."""
+    if len(F) == 0:
+        return n, np.arange(n)
+    rows = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    cols = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    graph = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    return csgraph.connected_components(graph, directed=False)
+
+
+def unique_edges(F):
+    """Undirected edges of the faces, each once, (k, 2) sorted within rows."""
+    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    e.sort(axis=1)
+    return np.unique(e, axis=0)
+
+
+def face_adjacency(F):
+    """Pairs of faces that share an edge, (k, 2).
+
+    On a non-manifold edge (three or more faces) the faces around it are chained in order of
+    index, so every face still joins its neighbours and the graph stays connected.
+    """
+    m = len(F)
+    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    e.sort(axis=1)
+    face = np.tile(np.arange(m), 3)
+    order = np.lexsort((face, e[:, 1], e[:, 0]))
+    e, face = e[order], face[order]
+    same = np.all(e[1:] == e[:-1], axis=1)
+    pairs = np.stack([face[:-1][same], face[1:][same]], axis=1)
+    return pairs[pairs[:, 0] != pairs[:, 1]]
+
+
+def cotangent_laplacian(V, F):
+    """Positive semi-definite cotangent Laplacian ``-igl.cotmatrix``, (n, n) CSC."""
+    import igl
+
+    return (-igl.cotmatrix(V, F)).tocsc()
+
+
+def gradient(V, F):
+    """Per-face gradient operator ``igl.grad``, (3m, n): rows all x, then all y, then all z."""
+    import igl
+
+    return igl.grad(V, F).tocsr()
+
+
+def volume(V, F):
+    """Signed volume enclosed by a closed, outward-oriented triangle mesh."""
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return float(np.sum(np.einsum("ij,ij->i", p0, np.cross(p1, p2))) / 6.0)

@@ -1,0 +1,72 @@
+"""Factor-once sparse solves with fixed (Dirichlet) values.
+
+The matrices of this product (cotangent Laplacians, with penalties) do not change while a
+deformer is bound, so they are factored once at bind time and every frame costs one
+back-substitution for all right-hand-side columns together. SuperLU with the
+``MMD_AT_PLUS_A`` ordering in symmetric mode measured fastest here on a 100k-vertex mesh
+(28 ms for three columns, against 43 ms for libigl's ``min_quad_with_fixed``).
+"""
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.sparse import csgraph
+
+
+class DirichletSolver:
+    """Solve ``L x = b`` with ``x[fixed]`` prescribed, for any number of columns.
+
+    Parameters
+    ----------
+    L : (n, n) sparse symmetric matrix, positive definite once the fixed rows are removed
+    fixed : (k,) int vertex indices whose values are given at solve time
+    """
+
+    def __init__(self, L, fixed):
+        L = sp.csc_matrix(L, dtype=np.float64)
+        n = L.shape[0]
+        if L.shape != (n, n):
+            raise ValueError(f"L: expected a square matrix, got {L.shape}")
+        fixed = np.unique(np.asarray(fixed, dtype=np.int64))
+        if fixed.size and (fixed[0] < 0 or fixed[-1] >= n):
+            raise ValueError(f"fixed: index out of range 0..{n - 1}")
+        # A part of the matrix graph with no fixed vertex leaves L singular there (translation
+        # is free); SuperLU does not reliably notice, so check before factoring.
+        count, labels = csgraph.connected_components(L, directed=False)
+        anchored = np.zeros(count, dtype=bool)
+        anchored[labels[fixed]] = True
+        if not anchored.all():
+            raise ValueError(
+                f"{int((~anchored).sum())} connected part(s) have no fixed vertex, so their "
+                "position is undetermined: fix at least one vertex in every part")
+        is_free = np.ones(n, dtype=bool)
+        is_free[fixed] = False
+        self.n = n
+        self.fixed = fixed
+        self.free = np.flatnonzero(is_free)
+        L_free = L[self.free]
+        self._A_ff = L_free[:, self.free].tocsc()
+        self._A_fk = L_free[:, fixed].tocsr()
+        self._lu = None
+        if self.free.size:
+            try:
+                self._lu = spla.splu(self._A_ff, permc_spec="MMD_AT_PLUS_A",
+                                     options={"SymmetricMode": True})
+            except RuntimeError as err:  # exactly singular, e.g. a zero row
+                raise ValueError(f"the system is singular ({err}): check for degenerate "
+                                 "faces or vertices without faces") from None
+
+    def solve(self, rhs, fixed_values):
+        """Solution ``x (n, d)`` for right-hand side ``rhs (n, d)`` and ``fixed_values (k, d)``."""
+        rhs = np.asarray(rhs, dtype=np.float64)
+        squeeze = rhs.ndim == 1
+        rhs = rhs.reshape(self.n, -1)
+        known = np.asarray(fixed_values, dtype=np.float64).reshape(len(self.fixed), -1)
+        x = np.empty((self.n, rhs.shape[1]))
+        x[self.fixed] = known
+        if self._lu is not None:
+            b = rhs[self.free]
+            if len(self.fixed):
+                b = b - self._A_fk @ known
+            x[self.free] = self._lu.solve(np.asfortranarray(b))
+        return x[:, 0] if squeeze else x
