@@ -22,6 +22,10 @@ class GradientField:
     V : (n, 3) rest positions
     F : (m, 3) triangles; faces flagged by ``mesh.degenerate_faces`` are left out (their
         gradient is undefined) and counted in ``excluded``
+    keep : (m,) bool, optional; further faces to leave out where False (e.g. faces that are
+        degenerate in another pose)
+    area_weighted : weigh each face's gradient mismatch by its area (default); False weighs
+        all faces alike (by the mean area, so the scale of the system is unchanged)
 
     Attributes
     ----------
@@ -30,9 +34,11 @@ class GradientField:
     laplacian : (n, n) CSC, ``G^T M G`` (positive semi-definite cotangent Laplacian)
     """
 
-    def __init__(self, V, F, rel_tol=1e-12):
+    def __init__(self, V, F, rel_tol=1e-12, keep=None, area_weighted=True):
         V, F = mesh.check(V, F)
         self.keep = ~mesh.degenerate_faces(V, F, rel_tol)
+        if keep is not None:
+            self.keep &= np.asarray(keep, dtype=bool)
         self.excluded = int((~self.keep).sum())
         self.faces = F[self.keep]
         self.n = len(V)
@@ -43,7 +49,8 @@ class GradientField:
         self._P = np.eye(3)[:, :, None] - normals.T[:, None, :] * normals.T[None, :, :]
         if m:
             G = mesh.gradient(V, self.faces)
-            weights = np.tile(self.areas, 3)
+            face_weights = self.areas if area_weighted else np.full(m, self.areas.mean())
+            weights = np.tile(face_weights, 3)
             self._GtM = (G.T @ sp.diags(weights)).tocsr()
             self.laplacian = (self._GtM @ G).tocsc()
         else:

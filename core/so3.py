@@ -35,15 +35,27 @@ def vee(K):
 def exp(omega):
     """Rotation matrices of rotation vectors (Rodrigues): (..., 3) -> (..., 3, 3).
 
-    ``I + sinc(theta) K + 0.5 sinc(theta/2)^2 K^2`` equals the usual
-    ``I + sin(theta)/theta K + (1 - cos(theta))/theta^2 K^2`` and stays accurate at theta -> 0.
+    Written as ``cos(theta) I + sinc(theta) K + 0.5 sinc(theta/2)^2 omega omega^T``, which
+    equals ``I + sin(theta)/theta K + (1 - cos(theta))/theta^2 K^2`` (since
+    ``K^2 = omega omega^T - theta^2 I``), stays accurate as theta -> 0 and costs a few
+    elementwise products per entry: it runs per face per frame.
     """
     w = _checks.batch(omega, (3,), "omega")
-    theta = np.linalg.norm(w, axis=-1)
-    a = _checks.sinc(theta)[..., None, None]
-    b = (0.5 * _checks.sinc(0.5 * theta) ** 2)[..., None, None]
-    K = hat(w)
-    return np.eye(3) + a * K + b * (K @ K)
+    x, y, z = w[..., 0], w[..., 1], w[..., 2]
+    theta = np.sqrt(x * x + y * y + z * z)
+    c = np.cos(theta)
+    a = _checks.sinc(theta)
+    b = 0.5 * _checks.sinc(0.5 * theta) ** 2
+    ax, ay, az = a * x, a * y, a * z
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    return np.stack(
+        [
+            np.stack([c + b * x * x, bxy - az, bxz + ay], -1),
+            np.stack([bxy + az, c + b * y * y, byz - ax], -1),
+            np.stack([bxz - ay, byz + ax, c + b * z * z], -1),
+        ],
+        -2,
+    )
 
 
 def _check_rotation(R, name="R", tol=1e-6):

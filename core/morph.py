@@ -1,0 +1,437 @@
+"""As-rigid-as-possible morphing between shape keys, by log-exp interpolation of face maps.
+
+For each triangle the linear map ``A_f = E_target E_source^-1`` (fourth-vertex frames) is split
+by the parametrization map into a rotation ``exp(X_f)`` and a stretch ``exp(Y_f)``. At time t
+the face wants ``exp(t X_f) exp(t Y_f)`` ("log-exp") or ``exp(t X_f) ((1 - t) I + t S_f)``
+("linear stretch", Alexa et al. 2000); one Poisson solve over the source mesh finds the
+positions whose gradients match best (Xu et al. 2005). The matrix is the source's cotangent
+Laplacian: it is factored once, so a frame costs per-face arithmetic plus a back-substitution.
+
+Rotation vectors are made consistent over the face graph of each connected component before
+anything is interpolated (course sections 18 and 26): a face that turned 270 deg reads as -90
+deg in the principal log, so every face takes the ``2 pi k`` branch nearest its neighbour's,
+along a shortest-path tree that follows the smallest rotation jumps. The component's branch is
+then the one with the least area-weighted total rotation, plus the user's whole turns.
+
+Translation is not in the energy: each connected component is placed so that its
+area-weighted barycenter moves on ``(1 - t) c_source + t c_target`` (or a given curve), unless
+path constraints pin it. Vertices in no usable face move linearly.
+
+N-way blending (``prepare_blend``) uses the same machinery with the parameters of several
+keys relative to the basis: ``A_f = exp(sum_k w_k X_fk) exp(sum_k w_k Y_fk)``.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from . import _checks, mesh, polar, so3, sym
+from .gradient_field import GradientField
+from .solve import DirichletSolver
+
+INTERPOLATIONS = ("log-exp", "linear stretch")
+ANCHORINGS = ("barycenter", "vertex")
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass
+class PathConstraint:
+    """Vertices whose loci follow given curves.
+
+    vertices : (k,) vertex indices
+    path : callable ``t -> (k, 3)`` positions of those vertices at time t
+    weight : None for a hard constraint (followed exactly), or a positive penalty weight
+        for a soft one (followed as closely as the shape allows; larger follows closer)
+    """
+
+    vertices: np.ndarray
+    path: object
+    weight: float | None = None
+
+
+# ----------------------------------------------------------------- rotation consistency
+
+def consistent_rotations(omega, R, adjacency, areas, turns=0):
+    """Rotation vectors on branches that agree between neighbouring faces.
+
+    Parameters
+    ----------
+    omega : (m, 3) principal rotation vectors of the faces
+    R : (m, 3, 3) the rotations (used to measure the jump between neighbours)
+    adjacency : (k, 2) pairs of neighbouring faces
+    areas : (m,) face areas, weighing the least-total-rotation choice
+    turns : int, or (c,) ints per connected component (in the order of the component labels
+        of the face graph), whole turns added on top of the least total rotation
+
+    Returns
+    -------
+    omega : (m, 3) consistent rotation vectors
+    labels : (m,) component label of each face
+    """
+    m = len(omega)
+    out = np.array(omega, dtype=np.float64, copy=True)
+    if m == 0:
+        return out, np.zeros(0, dtype=np.int64)
+    i, j = adjacency[:, 0], adjacency[:, 1]
+    jump = np.linalg.norm(so3.log(np.swapaxes(R[i], -1, -2) @ R[j]), axis=-1)
+    # Strictly positive weights: the tree then orders every parent before its child.
+    graph = sp.coo_matrix((jump + 1e-9, (i, j)), shape=(m, m)).tocsr()
+    count, labels = csgraph.connected_components(graph, directed=False)
+    # Root of each component: its least rotated face, the natural reference.
+    theta = np.linalg.norm(omega, axis=-1)
+    order = np.lexsort((theta, labels))
+    first = np.searchsorted(labels[order], np.arange(count))
+    roots = order[first]
+    dist, pred, _ = csgraph.dijkstra(graph, directed=False, indices=roots,
+                                     return_predecessors=True, min_only=True)
+    # Hop depth of every face in the tree, parents first (sorted by path length).
+    by_dist = np.argsort(dist, kind="stable")
+    depth = np.zeros(m, dtype=np.int64)
+    pred_list = pred.tolist()
+    depth_list = depth.tolist()
+    for f in by_dist.tolist():
+        p = pred_list[f]
+        if p >= 0:
+            depth_list[f] = depth_list[p] + 1
+    depth = np.asarray(depth_list)
+    level_order = np.argsort(depth, kind="stable")
+    bounds = np.searchsorted(depth[level_order], np.arange(1, depth.max() + 2))
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        faces = level_order[lo:hi]
+        out[faces] = so3.nearest_branch(out[faces], out[pred[faces]])
+
+    # Least total rotation: shift each component by the same number of turns along each
+    # face's own axis, choosing the k that minimises sum a_f |theta_f + 2 pi k|.
+    theta = np.linalg.norm(out, axis=-1)
+    axis = out / np.where(theta > 1e-12, theta, 1.0)[:, None]
+    span = int(np.ceil(theta.max() / TWO_PI)) + 1
+    ks = np.arange(-span, span + 1)
+    cost = np.abs(theta[None, :] + TWO_PI * ks[:, None]) * areas[None, :]
+    per_component = np.zeros((len(ks), count))
+    for row in range(len(ks)):
+        per_component[row] = np.bincount(labels, weights=cost[row], minlength=count)
+    best = ks[np.argmin(per_component, axis=0)]
+    extra = np.broadcast_to(np.asarray(turns, dtype=np.int64), (count,))
+    shift = (best + extra)[labels].astype(np.float64)
+    out = (theta + TWO_PI * shift)[:, None] * axis
+    # Faces with no rotation have no axis of their own: give them the component's mean axis.
+    still = theta <= 1e-12
+    if np.any(still & (shift != 0)):
+        mean_axis = np.zeros((count, 3))
+        for d in range(3):
+            mean_axis[:, d] = np.bincount(labels, weights=areas * axis[:, d], minlength=count)
+        norms = np.linalg.norm(mean_axis, axis=1, keepdims=True)
+        mean_axis = np.where(norms > 0, mean_axis / np.where(norms > 0, norms, 1), [0, 0, 1.0])
+        out[still] = (TWO_PI * shift[still])[:, None] * mean_axis[labels[still]]
+    return out, labels
+
+
+def face_parameters(source, target, faces, rotation_consistency=True, turns=0):
+    """Per-face rotation vectors and stretch logs of the maps source -> target.
+
+    Returns ``omega (m, 3)``, ``Y (m, 3, 3)``, ``labels (m,)`` (face components).
+    """
+    A = mesh.affine_maps(source, target, faces)
+    R, S = polar.decompose(A)
+    omega = so3.log(R)
+    if rotation_consistency:
+        omega, labels = consistent_rotations(
+            omega, R, mesh.face_adjacency(faces), mesh.face_areas(source, faces), turns)
+    else:
+        labels = np.zeros(len(faces), dtype=np.int64)
+    return omega, sym.log(S), labels
+
+
+# ------------------------------------------------------------------ the shared solver
+
+class _Rebuild:
+    """Positions from per-face maps over the source mesh, with per-component placement."""
+
+    def __init__(self, source, faces, keep, area_weighting, anchoring, path_constraints):
+        n = len(source)
+        self.n = n
+        self.field = GradientField(source, faces, keep=keep, area_weighted=area_weighting)
+        kept = self.field.faces
+        # Vertex components over the usable faces; vertices in none of them are "loose".
+        used = np.zeros(n, dtype=bool)
+        used[kept.reshape(-1)] = True
+        self.loose = np.flatnonzero(~used)
+        count, labels = mesh.vertex_components(n, kept)
+        comp_of_used = labels[used]
+        uniq, self.vertex_component = np.unique(comp_of_used, return_inverse=True)
+        self.vertex_component_full = np.full(n, -1, dtype=np.int64)
+        self.vertex_component_full[used] = self.vertex_component
+        self.components = len(uniq)
+        self.used = np.flatnonzero(used)
+        # Lumped vertex areas weigh the barycenters.
+        mass = np.zeros(n)
+        np.add.at(mass, kept.reshape(-1), np.repeat(self.field.areas / 3.0, 3))
+        self.mass = mass
+        self.component_mass = np.bincount(self.vertex_component, weights=mass[self.used],
+                                          minlength=self.components)
+
+        L = self.field.laplacian
+        hard, soft = [], []
+        for pc in path_constraints:
+            idx = np.asarray(pc.vertices, dtype=np.int64).reshape(-1)
+            if idx.size == 0:
+                raise ValueError("a path constraint has no vertices: give it at least one")
+            if idx.min() < 0 or idx.max() >= n:
+                raise ValueError(f"path constraint vertex index out of range 0..{n - 1}")
+            if pc.weight is None:
+                hard.append((idx, pc))
+            else:
+                if not pc.weight > 0:
+                    raise ValueError("a soft path constraint needs a positive weight")
+                soft.append((idx, pc))
+        self.hard, self.soft = hard, soft
+        hard_idx = np.concatenate([h[0] for h in hard]) if hard else np.zeros(0, np.int64)
+        if len(np.unique(hard_idx)) != len(hard_idx):
+            raise ValueError("a vertex is in two hard path constraints: keep each in one")
+        if soft:
+            L = L.tolil()
+            for idx, pc in soft:
+                for v in idx:
+                    L[v, v] += pc.weight
+            L = L.tocsc()
+        self.hard_idx = hard_idx
+
+        # Which components are placed by barycenter (no constraint touches them).
+        pinned = np.zeros(self.components, dtype=bool)
+        touched = [hard_idx] + [s[0] for s in soft]
+        for idx in touched:
+            comp = self.vertex_component_full[idx]
+            pinned[comp[comp >= 0]] = True
+        self.free_components = ~pinned
+        soft_components = np.zeros(self.components, dtype=bool)
+        for idx, _ in soft:
+            comp = self.vertex_component_full[idx]
+            soft_components[comp[comp >= 0]] = True
+        hard_components = np.zeros(self.components, dtype=bool)
+        comp = self.vertex_component_full[hard_idx]
+        hard_components[comp[comp >= 0]] = True
+        # One anchor vertex for each component that nothing else fixes.
+        needs_anchor = ~(hard_components | soft_components)
+        first_vertex = np.full(self.components, -1, dtype=np.int64)
+        first_vertex[self.vertex_component[::-1]] = self.used[::-1]
+        self.anchors = first_vertex[needs_anchor]
+        self.anchoring = anchoring
+        self.anchor_component = np.flatnonzero(needs_anchor)
+        fixed = np.concatenate([self.anchors, hard_idx, self.loose])
+        self.solver = DirichletSolver(L, fixed)
+        self._fixed_layout = (len(self.anchors), len(hard_idx))
+
+    def barycenters(self, X):
+        """Mass-weighted barycenter of every component, (c, 3)."""
+        w = self.mass[self.used]
+        out = np.empty((self.components, 3))
+        for d in range(3):
+            out[:, d] = np.bincount(self.vertex_component, weights=w * X[self.used, d],
+                                    minlength=self.components)
+        return out / self.component_mass[:, None]
+
+    def positions(self, A, t, anchor_positions, component_targets, loose_positions):
+        """Solve for positions; ``A`` the per-face maps (m', 3, 3) or (3, 3, m')."""
+        rhs = self.field.divergence(A)
+        for idx, pc in self.soft:
+            target = _path_values(pc, t, len(idx))
+            np.add.at(rhs, idx, pc.weight * target)
+        hard_values = [_path_values(pc, t, len(idx)) for idx, pc in self.hard]
+        fixed_values = np.concatenate(
+            [anchor_positions] + hard_values + [loose_positions]
+        ) if (len(self.anchors) + len(self.hard_idx) + len(self.loose)) else np.zeros((0, 3))
+        X = self.solver.solve(rhs, fixed_values)
+        if self.anchoring == "barycenter" and np.any(self.free_components):
+            shift = component_targets - self.barycenters(X)
+            shift[~self.free_components] = 0.0
+            X[self.used] += shift[self.vertex_component]
+        return X
+
+
+def _path_values(constraint, t, k):
+    values = np.asarray(constraint.path(t), dtype=np.float64)
+    if values.shape == (3,):
+        values = np.broadcast_to(values, (k, 3))
+    if values.shape != (k, 3):
+        raise ValueError(f"a path constraint's curve returned shape {values.shape}, "
+                         f"expected ({k}, 3)")
+    if not np.all(np.isfinite(values)):
+        raise ValueError("a path constraint's curve returned NaN or infinite positions")
+    return values
+
+
+def _check_pair(source, target, faces):
+    source, faces = mesh.check(source, faces)
+    target = _checks.batch(target, (3,), "target")
+    if target.shape != source.shape:
+        raise ValueError(f"target: expected shape {source.shape} like the source, got "
+                         f"{target.shape}")
+    return source, target, faces
+
+
+def _usable_faces(poses, faces, rel_tol):
+    keep = np.ones(len(faces), dtype=bool)
+    for V in poses:
+        keep &= ~mesh.degenerate_faces(V, faces, rel_tol)
+    return keep
+
+
+# ------------------------------------------------------------------------ two-key morph
+
+class MorphPlan:
+    """A prepared morph; ``evaluate(t)`` gives the (n, 3) positions at any real t."""
+
+    def __init__(self, source, target, faces, interpolation, area_weighting, turns,
+                 rotation_consistency, path_constraints, barycenter_paths, anchoring,
+                 rel_tol):
+        self.source, self.target = source, target
+        keep = _usable_faces((source, target), faces, rel_tol)
+        self.excluded_faces = int((~keep).sum())
+        self.interpolation = interpolation
+        self._rebuild = _Rebuild(source, faces, keep, area_weighting, anchoring,
+                                 path_constraints)
+        kept = self._rebuild.field.faces
+        omega, Y, self.face_components = face_parameters(
+            source, target, kept, rotation_consistency, turns)
+        self.omega = omega
+        # Fixed eigenbasis of each stretch: exp(t Y) = Q diag(exp(t mu)) Q^T per frame
+        # without an eigendecomposition per frame.
+        self._mu, Q = np.linalg.eigh(Y)
+        self._Q = np.moveaxis(Q, 0, -1)  # (3, 3, m) per-component layout
+        self._S = np.moveaxis(sym.exp(Y), 0, -1) if interpolation == "linear stretch" else None
+        self._c0 = self._rebuild.barycenters(source)
+        self._c1 = self._rebuild.barycenters(target)
+        self._barycenter_paths = barycenter_paths or {}
+        self.warnings = []
+        if self.excluded_faces:
+            self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
+
+    @property
+    def components(self):
+        """Number of connected components that move as shapes (loose vertices excluded)."""
+        return self._rebuild.components
+
+    def face_maps(self, t):
+        """Per-face maps at time t, (3, 3, m) in per-component layout."""
+        R = np.moveaxis(so3.exp(t * self.omega), 0, -1)
+        if self.interpolation == "linear stretch":
+            S = (1.0 - t) * np.eye(3)[:, :, None] + t * self._S
+        else:
+            e = np.exp(t * self._mu).T  # (3, m)
+            Q = self._Q
+            S = np.empty_like(Q)
+            for a in range(3):
+                for b in range(a, 3):
+                    S[a, b] = Q[a, 0] * Q[b, 0] * e[0] + Q[a, 1] * Q[b, 1] * e[1] \
+                        + Q[a, 2] * Q[b, 2] * e[2]
+                    S[b, a] = S[a, b]
+        A = np.empty_like(R)
+        for a in range(3):
+            for b in range(3):
+                A[a, b] = R[a, 0] * S[0, b] + R[a, 1] * S[1, b] + R[a, 2] * S[2, b]
+        return A
+
+    def evaluate(self, t):
+        """Positions (n, 3) at time t (0 = source, 1 = target; outside extrapolates)."""
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError("t: expected a finite number")
+        rb = self._rebuild
+        lerp = (1.0 - t) * self.source + t * self.target
+        targets = (1.0 - t) * self._c0 + t * self._c1
+        for comp, curve in self._barycenter_paths.items():
+            targets[comp] = np.asarray(curve(t), dtype=np.float64).reshape(3)
+        anchors = lerp[rb.anchors]
+        return rb.positions(self.face_maps(t), t, anchors, targets, lerp[rb.loose])
+
+
+def prepare_morph(source, target, faces, *, interpolation="log-exp", area_weighting=True,
+                  turns=0, rotation_consistency=True, path_constraints=(),
+                  barycenter_paths=None, anchoring="barycenter", rel_tol=1e-12):
+    """Prepare an as-rigid-as-possible morph from ``source`` to ``target``.
+
+    Parameters
+    ----------
+    source, target : (n, 3) positions of the two shape keys (same topology)
+    faces : (m, 3) triangles (split n-gons first)
+    interpolation : "log-exp" (default) or "linear stretch"
+    area_weighting : weigh faces by area in the solve (default True)
+    turns : whole turns added to every component's rotation (int, or (c,) per component of
+        the face graph)
+    rotation_consistency : False keeps principal angles (shown to fold past 180 deg)
+    path_constraints : iterable of ``PathConstraint``
+    barycenter_paths : {component index: callable t -> (3,)} curves for the barycenters
+    anchoring : "barycenter" (each component's barycenter follows its path)
+
+    Returns
+    -------
+    MorphPlan; ``plan.evaluate(t)`` -> (n, 3)
+    """
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"interpolation: expected one of {INTERPOLATIONS}, got "
+                         f"{interpolation!r}")
+    if anchoring not in ANCHORINGS:
+        raise ValueError(f"anchoring: expected one of {ANCHORINGS}, got {anchoring!r}")
+    source, target, faces = _check_pair(source, target, faces)
+    return MorphPlan(source, target, faces, interpolation, bool(area_weighting), turns,
+                     bool(rotation_consistency), list(path_constraints), barycenter_paths,
+                     anchoring, rel_tol)
+
+
+# ------------------------------------------------------------------------ N-way blend
+
+class BlendPlan:
+    """A prepared N-way blend; ``evaluate(weights)`` gives (n, 3) positions."""
+
+    def __init__(self, basis, keys, faces, area_weighting, rotation_consistency, rel_tol):
+        self.basis, self.keys = basis, keys
+        keep = _usable_faces((basis,) + tuple(keys), faces, rel_tol)
+        self.excluded_faces = int((~keep).sum())
+        self._rebuild = _Rebuild(basis, faces, keep, area_weighting, "barycenter", [])
+        kept = self._rebuild.field.faces
+        params = [face_parameters(basis, key, kept, rotation_consistency) for key in keys]
+        self._omega = np.stack([p[0] for p in params])  # (K, m, 3)
+        self._Y = np.stack([p[1] for p in params])  # (K, m, 3, 3)
+        self._c_basis = self._rebuild.barycenters(basis)
+        self._c_keys = np.stack([self._rebuild.barycenters(k) for k in keys])
+        self.warnings = []
+        if self.excluded_faces:
+            self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
+
+    def evaluate(self, weights):
+        w = _checks.batch(weights, (len(self.keys),), "weights")
+        if w.ndim != 1:
+            raise ValueError(f"weights: expected shape ({len(self.keys)},), got {w.shape}")
+        rb = self._rebuild
+        omega = np.tensordot(w, self._omega, axes=1)
+        Y = np.tensordot(w, self._Y, axes=1)
+        A = so3.exp(omega) @ sym.exp(Y)
+        offsets = self.keys - self.basis[None]
+        lerp = self.basis + np.tensordot(w, offsets, axes=1)
+        targets = self._c_basis + np.tensordot(w, self._c_keys - self._c_basis[None], axes=1)
+        return rb.positions(A, 0.0, lerp[rb.anchors], targets, lerp[rb.loose])
+
+
+def prepare_blend(basis, keys, faces, *, area_weighting=True, rotation_consistency=True,
+                  rel_tol=1e-12):
+    """Prepare an N-way, rotation-aware blend of shape keys relative to ``basis``.
+
+    Parameters
+    ----------
+    basis : (n, 3) the basis (rest) positions
+    keys : (K, n, 3) positions of K shape keys, or a sequence of (n, 3)
+    faces : (m, 3) triangles
+
+    Returns
+    -------
+    BlendPlan; ``plan.evaluate(weights (K,))`` -> (n, 3). One-hot weights reproduce a key; the
+    two-key morph is the special case of one key and weight t.
+    """
+    basis, faces = mesh.check(basis, faces)
+    keys = np.stack([_checks.batch(k, (3,), "keys") for k in keys]) if len(keys) else None
+    if keys is None or keys.ndim != 3 or keys.shape[1:] != basis.shape:
+        raise ValueError(f"keys: expected shape (K, {len(basis)}, 3) with K >= 1")
+    return BlendPlan(basis, keys, faces, bool(area_weighting), bool(rotation_consistency),
+                     rel_tol)
