@@ -63,7 +63,10 @@ def psi(A, b):
             "remove the reflection or the degenerate element first"
         )
     R, S = polar.decompose(A)
-    return _rotation_log(R), sym.log(S), b
+    X, Y = _rotation_log(R), sym.log(S)
+    batch = np.broadcast_shapes(X.shape[:-2], b.shape[:-1])
+    return (np.broadcast_to(X, batch + (n, n)).copy(), np.broadcast_to(Y, batch + (n, n)).copy(),
+            np.broadcast_to(b, batch + (n,)).copy())
 
 
 def phi(X, Y, b):

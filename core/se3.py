@@ -67,6 +67,11 @@ def log(T, reference=None):
     T = _check_rigid(T)
     omega = so3.log(T[..., :3, :3], reference=reference)
     theta = np.linalg.norm(omega, axis=-1)
+    # On a branch of a whole number of turns (theta = 2 pi k, k >= 1) V is singular: the
+    # screw axis lies at infinity and no twist reaches a sideways translation.
+    if np.any((theta > np.pi) & (np.abs(np.sin(0.5 * theta)) < 1e-6)):
+        raise ValueError("reference: the chosen branch is a whole number of turns, where a "
+                         "screw has no finite axis; pick a reference away from 2 pi k")
     K = so3.hat(omega)
     c = _v_inverse_coefficient(theta)
     V_inv = np.eye(3) - 0.5 * K + c[..., None, None] * (K @ K)

@@ -1,0 +1,256 @@
+"""core.se3: screw exp/log with xi = [omega, v] (rotation first) and the rigid inverse.
+
+Oracles: scipy.linalg.expm/logm of the 4x4 twist matrix, the Taylor series, numpy's inverse,
+and the course's conjugation identity (section 10)."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from core import se3, so3
+from sampling import (
+    ANGLE_KINDS,
+    BATCH_SHAPES,
+    EXPM_ATOL,
+    HAND_ATOL,
+    LOGM_ATOL,
+    LOGM_KINDS,
+    PRINCIPAL_KINDS,
+    ROUND_TRIP_ATOL,
+    assert_close,
+    exp_series,
+    expect_shape_error,
+    expect_value_error,
+    hat,
+    map_matrices,
+    random_rigid,
+    real_logm,
+    rigid,
+    rotation_vectors,
+    scipy_rotvec_to_matrix,
+    shape_id,
+    twist_matrix,
+)
+
+# Products and inverses of O(1) rigid matrices: a few roundings per entry.
+GROUP_ATOL = 1e-13
+
+shapes = pytest.mark.parametrize("shape", BATCH_SHAPES, ids=shape_id)
+all_kinds = pytest.mark.parametrize("kind", ANGLE_KINDS)
+
+
+def twists(rng, kind, shape):
+    """xi = [omega, v] with omega of the kind and a unit-scale translation part."""
+    omega = rotation_vectors(rng, kind, shape)
+    v = rng.normal(size=shape + (3,))
+    return np.concatenate([omega, v], axis=-1)
+
+
+def eye4(shape):
+    return np.broadcast_to(np.eye(4), tuple(shape) + (4, 4))
+
+
+# --- exp -------------------------------------------------------------------------------------
+
+
+@all_kinds
+@shapes
+def test_exp_matches_expm_of_twist_matrix(rng, kind, shape):
+    xi = twists(rng, kind, shape)
+    T = se3.exp(xi)
+    assert T.shape == shape + (4, 4)
+    assert_close(T, map_matrices(scipy.linalg.expm, twist_matrix(xi)), EXPM_ATOL)
+
+
+@all_kinds
+@shapes
+def test_exp_equals_taylor_series(rng, kind, shape):
+    xi = twists(rng, kind, shape)
+    assert_close(se3.exp(xi), exp_series(twist_matrix(xi)), ROUND_TRIP_ATOL)
+
+
+@all_kinds
+def test_exp_structure(rng, kind):
+    xi = twists(rng, kind, (5,))
+    T = se3.exp(xi)
+    assert_close(T[..., 3, :], np.broadcast_to([0.0, 0.0, 0.0, 1.0], (5, 4)), 0.0)
+    assert_close(T[..., :3, :3], scipy_rotvec_to_matrix(xi[..., :3]), ROUND_TRIP_ATOL)
+
+
+def test_exp_pure_translation_and_pure_rotation(rng):
+    v = rng.normal(size=3)
+    assert_close(se3.exp(np.concatenate([np.zeros(3), v])), rigid(np.eye(3), v), 0.0)
+    omega = np.array([0.3, -1.1, 0.7])
+    expected = rigid(scipy_rotvec_to_matrix(omega), np.zeros(3))
+    assert_close(se3.exp(np.concatenate([omega, np.zeros(3)])), expected, ROUND_TRIP_ATOL)
+
+
+def test_exp_half_turn_screw_by_hand():
+    # A half turn about z with velocity v = (0, 0, 2) along the axis: pure screw, T moves
+    # points by the rotation and a translation of 2 along z (V acts as identity on the axis).
+    T = se3.exp([0.0, 0.0, np.pi, 0.0, 0.0, 2.0])
+    expected = rigid(np.diag([-1.0, -1.0, 1.0]), [0.0, 0.0, 2.0])
+    assert_close(T, expected, HAND_ATOL)
+
+
+@all_kinds
+@shapes
+def test_exponential_law(rng, kind, shape):
+    xi = twists(rng, kind, shape)
+    s, t = rng.uniform(-1.5, 1.5, size=2)
+    assert_close(se3.exp(s * xi) @ se3.exp(t * xi), se3.exp((s + t) * xi), ROUND_TRIP_ATOL)
+
+
+# --- log -------------------------------------------------------------------------------------
+
+
+def test_log_of_identity_is_zero():
+    assert_close(se3.log(np.eye(4)), np.zeros(6), 0.0)
+
+
+@pytest.mark.parametrize("kind", PRINCIPAL_KINDS)
+@shapes
+def test_log_inverts_exp_below_pi(rng, kind, shape):
+    xi = twists(rng, kind, shape)
+    assert_close(se3.log(se3.exp(xi)), xi, ROUND_TRIP_ATOL)
+
+
+@all_kinds
+@shapes
+def test_exp_inverts_log(rng, kind, shape):
+    # Covers exactly pi too, where log may pick either sign of omega: compare exp of it.
+    T = random_rigid(rng, kind, shape)
+    xi = se3.log(T)
+    assert xi.shape == shape + (6,)
+    assert np.all(np.linalg.norm(xi[..., :3], axis=-1) <= np.pi + ROUND_TRIP_ATOL)
+    assert_close(se3.exp(xi), T, ROUND_TRIP_ATOL)
+
+
+@pytest.mark.parametrize("kind", LOGM_KINDS)
+@shapes
+def test_log_matches_logm_away_from_pi(rng, kind, shape):
+    T = random_rigid(rng, kind, shape)
+    assert_close(twist_matrix(se3.log(T)), map_matrices(real_logm, T), LOGM_ATOL)
+
+
+@pytest.mark.parametrize(
+    "bottom",
+    [[0.0, 0.0, 0.0, 2.0], [1e-3, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]],
+    ids=["scaled", "projective", "zero"],
+)
+def test_log_rejects_a_bad_bottom_row(bottom):
+    T = rigid(scipy_rotvec_to_matrix([0.1, 0.2, 0.3]), [1.0, 2.0, 3.0])
+    T[3] = bottom
+    expect_value_error(se3.log, (T,))
+    expect_value_error(se3.log, (np.stack([np.eye(4), T]),))
+
+
+def test_log_rejects_a_reflection_block():
+    T = rigid(np.diag([1.0, 1.0, -1.0]), [0.5, 0.0, 0.0])
+    expect_value_error(se3.log, (T,))
+
+
+# --- inverse and the group axioms ------------------------------------------------------------
+
+
+@all_kinds
+@shapes
+def test_inverse(rng, kind, shape):
+    T = random_rigid(rng, kind, shape, translation_scale=3.0)
+    Ti = se3.inverse(T)
+    assert Ti.shape == shape + (4, 4)
+    assert_close(Ti @ T, eye4(shape), GROUP_ATOL)
+    assert_close(T @ Ti, eye4(shape), GROUP_ATOL)
+    assert_close(Ti, np.linalg.inv(T), GROUP_ATOL)
+
+
+@all_kinds
+@shapes
+def test_inverse_of_exp_is_exp_of_negative(rng, kind, shape):
+    xi = twists(rng, kind, shape)
+    assert_close(se3.inverse(se3.exp(xi)), se3.exp(-xi), ROUND_TRIP_ATOL)
+
+
+def test_identity_is_neutral(rng):
+    T = random_rigid(rng, "generic", (4,))
+    identity = se3.exp(np.zeros(6))
+    assert_close(identity @ T, T, 0.0)
+    assert_close(se3.inverse(np.eye(4)), np.eye(4), 0.0)
+
+
+@shapes
+def test_associativity_through_log(rng, shape):
+    a, b, c = (random_rigid(rng, "generic", shape) for _ in range(3))
+    left = se3.exp(se3.log(a @ b)) @ c
+    right = a @ se3.exp(se3.log(b @ c))
+    assert_close(left, right, 10 * ROUND_TRIP_ATOL)  # two log/exp round trips of products
+
+
+# --- course identities ----------------------------------------------------------------------
+
+
+@all_kinds
+@shapes
+def test_conjugating_a_translation_by_a_rotation(rng, kind, shape):
+    # Course section 10: R_theta T_b R_-theta = T_{R_theta b}.
+    omega = rotation_vectors(rng, kind, shape)
+    b = rng.normal(size=shape + (3,))
+    zero = np.zeros(shape + (3,))
+    R_plus = se3.exp(np.concatenate([omega, zero], axis=-1))
+    R_minus = se3.exp(np.concatenate([-omega, zero], axis=-1))
+    T_b = se3.exp(np.concatenate([zero, b], axis=-1))
+    rotated_b = np.einsum("...ij,...j->...i", so3.exp(omega), b)
+    expected = se3.exp(np.concatenate([zero, rotated_b], axis=-1))
+    assert_close(R_plus @ T_b @ R_minus, expected, ROUND_TRIP_ATOL)
+
+
+@shapes
+def test_conjugation_is_the_adjoint_action(rng, shape):
+    # T exp(xi) T^-1 = exp(Ad_T xi), Ad_T [omega, v] = [R omega, p x (R omega) + R v].
+    T = random_rigid(rng, "generic", shape)
+    xi = twists(rng, "generic", shape)
+    R, p = T[..., :3, :3], T[..., :3, 3]
+    R_omega = np.einsum("...ij,...j->...i", R, xi[..., :3])
+    R_v = np.einsum("...ij,...j->...i", R, xi[..., 3:])
+    ad_xi = np.concatenate([R_omega, np.cross(p, R_omega) + R_v], axis=-1)
+    assert_close(T @ se3.exp(xi) @ np.linalg.inv(T), se3.exp(ad_xi), 10 * ROUND_TRIP_ATOL)
+
+
+def test_translation_part_uses_V(rng):
+    # V v from the formula in the brief, with theta well away from 0 and pi.
+    omega = np.array([0.4, -0.9, 1.3])
+    v = rng.normal(size=3)
+    th = np.linalg.norm(omega)
+    K = hat(omega)
+    V = np.eye(3) + (1 - np.cos(th)) / th**2 * K + (th - np.sin(th)) / th**3 * K @ K
+    assert_close(se3.exp(np.concatenate([omega, v]))[:3, 3], V @ v, ROUND_TRIP_ATOL)
+
+
+# --- bad input -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "func, args, digit",
+    [
+        (se3.exp, (np.zeros(5),), "6"),
+        (se3.exp, (np.zeros((2, 3)),), "6"),
+        (se3.log, (np.eye(3),), "4"),
+        (se3.log, (np.zeros(16),), "4"),
+        (se3.inverse, (np.eye(3),), "4"),
+        (se3.inverse, (np.zeros((5, 5)),), "4"),
+    ],
+    ids=lambda p: getattr(p, "__name__", None),
+)
+def test_wrong_shape_raises_value_error_naming_the_shape(func, args, digit):
+    expect_shape_error(func, args, digit)
+
+
+@pytest.mark.parametrize("bad_value", [np.nan, np.inf], ids=["nan", "inf"])
+def test_non_finite_input_raises(bad_value):
+    xi = np.zeros(6)
+    xi[4] = bad_value
+    T = np.eye(4)
+    T[0, 3] = bad_value
+    expect_value_error(se3.exp, (xi,))
+    expect_value_error(se3.log, (T,))
+    expect_value_error(se3.inverse, (T,))
