@@ -129,3 +129,29 @@ def volume(V, F):
     """Signed volume enclosed by a closed, outward-oriented triangle mesh."""
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     return float(np.sum(np.einsum("ij,ij->i", p0, np.cross(p1, p2))) / 6.0)
+
+
+def face_distortion(V_rest, V, F):
+    """Rotation angle and stretch of each face's map from ``V_rest`` to ``V``.
+
+    Returns ``angle (m,)`` in radians (of the polar rotation, in [0, pi]) and
+    ``stretch (m,)`` = ``|log S|_F``, the Frobenius norm of the stretch log: 0 for a rigid
+    face, about the relative change of length for small stretches. Faces degenerate in either
+    pose, or flipped in ``V``, get NaN.
+    """
+    from . import polar, so3, sym
+
+    V_rest, F = check(V_rest, F)
+    V = np.asarray(V, dtype=np.float64)
+    ok = ~(degenerate_faces(V_rest, F) | degenerate_faces(V, F))
+    angle = np.full(len(F), np.nan)
+    stretch = np.full(len(F), np.nan)
+    if np.any(ok):
+        A = affine_maps(V_rest, V, F[ok])
+        idx = np.flatnonzero(ok)
+        upright = np.linalg.det(A) > 0  # a flipped face has no stretch logarithm
+        idx, A = idx[upright], A[upright]
+        R, S = polar.decompose(A)
+        angle[idx] = np.linalg.norm(so3.log(R), axis=-1)
+        stretch[idx] = np.linalg.norm(sym.log(S), axis=(-2, -1))
+    return angle, stretch

@@ -2,18 +2,20 @@
 
 import bpy
 
-from . import inbetween
+from . import inbetween, morph, morph_live
 
-_modules = (inbetween,)
+_modules = (inbetween, morph)
 
 
 def register():
     for module in _modules:
         for cls in module.classes:
             bpy.utils.register_class(cls)
+    morph_live.register()
 
 
 def unregister():
+    morph_live.unregister()
     for module in reversed(_modules):
         for cls in reversed(module.classes):
             bpy.utils.unregister_class(cls)

@@ -6,6 +6,8 @@ int64, 4x4 matrices ``(k, 4, 4)`` float64. Reads and writes use the fast paths
 which is what Blender stores.
 """
 
+import hashlib
+
 import bpy
 import numpy as np
 from bpy_extras import anim_utils
@@ -61,6 +63,111 @@ def _float32_buffer(positions, n):
     return np.ascontiguousarray(arr, dtype=np.float32).reshape(-1)
 
 
+def vertex_group_indices(obj, name):
+    """Indices of the vertices in vertex group ``name`` with weight > 0, (k,) int64.
+
+    Blender has no bulk read of vertex-group weights, so this walks the vertices once; it is
+    called at Bind, never per frame.
+    """
+    group = obj.vertex_groups.get(name)
+    if group is None:
+        raise ValueError(f'"{obj.name}" has no vertex group "{name}"')
+    gi = group.index
+    idx = [v.index for v in obj.data.vertices for g in v.groups if g.group == gi and g.weight > 0]
+    return np.asarray(idx, dtype=np.int64)
+
+
+def curve_points(curve_obj, into_obj, resolution=64):
+    """Polyline of a curve object's first spline, (k, 3), in ``into_obj``'s local space.
+
+    The curve is evaluated by Blender (bevel and modifiers aside) at the given resolution.
+    """
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    curve_eval = curve_obj.evaluated_get(depsgraph)
+    mesh = curve_eval.to_mesh()
+    try:
+        pts = vertex_positions(mesh)
+        edges = np.empty(len(mesh.edges) * 2, dtype=np.int32)
+        mesh.edges.foreach_get("vertices", edges)
+    finally:
+        curve_eval.to_mesh_clear()
+    if len(pts) < 2:
+        raise ValueError(f'curve "{curve_obj.name}" has fewer than two points')
+    order = _polyline_order(len(pts), edges.reshape(-1, 2))
+    M = np.array(into_obj.matrix_world.inverted() @ curve_obj.matrix_world, dtype=np.float64)
+    pts = pts[order]
+    return pts @ M[:3, :3].T + M[:3, 3]
+
+
+def _polyline_order(n, edges):
+    """Vertex order along a chain of edges starting at an end (or 0 for a closed loop)."""
+    if len(edges) == 0:
+        return np.arange(n)
+    neighbours = [[] for _ in range(n)]
+    for a, b in edges.tolist():
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+    ends = [i for i in range(n) if len(neighbours[i]) == 1]
+    start = ends[0] if ends else 0
+    order, prev, cur = [start], -1, start
+    while True:
+        nxt = [v for v in neighbours[cur] if v != prev]
+        if not nxt or nxt[0] == start:
+            break
+        prev, cur = cur, nxt[0]
+        order.append(cur)
+    return np.asarray(order)
+
+
+def ensure_shape_key(obj, name, reference=None):
+    """The shape key ``name``, created (from the basis, value 0) when missing."""
+    keys = obj.data.shape_keys
+    block = keys.key_blocks.get(name) if keys else None
+    if block is None:
+        block = obj.shape_key_add(name=name, from_mix=False)
+    if reference is not None:
+        block.relative_key = reference
+    return block
+
+
+def set_face_colors(mesh, name, rgba):
+    """Write per-polygon colours ``(polygons, 4)`` into a FACE float colour attribute."""
+    attr = mesh.color_attributes.get(name)
+    if attr is not None and (attr.domain != "FACE" or attr.data_type != "FLOAT_COLOR"):
+        mesh.color_attributes.remove(attr)
+        attr = None
+    if attr is None:
+        attr = mesh.color_attributes.new(name, "FLOAT_COLOR", "FACE")
+    buf = np.ascontiguousarray(rgba, dtype=np.float32).reshape(-1)
+    attr.data.foreach_set("color", buf)
+    mesh.color_attributes.active_color = attr
+    mesh.update()
+
+
+def triangle_polygons(mesh):
+    """For each loop triangle (as ``triangles`` returns them) its polygon index, (m,)."""
+    triangles(mesh)  # makes sure loop triangles are current
+    out = np.empty(len(mesh.loop_triangles), dtype=np.int32)
+    mesh.loop_triangles.foreach_get("polygon_index", out)
+    return out.astype(np.int64)
+
+
+def add_mesh_cache(obj, filepath, frame_start):
+    """A Mesh Cache modifier first in the stack that plays a PC2 file from ``frame_start``."""
+    mod = obj.modifiers.new("LogExp Point Cache", "MESH_CACHE")
+    mod.cache_format = "PC2"
+    mod.filepath = filepath
+    mod.play_mode = "SCENE"
+    mod.time_mode = "FRAME"
+    mod.frame_start = float(frame_start)
+    mod.deform_mode = "OVERWRITE"
+    mod.interpolation = "NONE"
+    with bpy.context.temp_override(object=obj):
+        while obj.modifiers[0] != mod:
+            bpy.ops.object.modifier_move_up(modifier=mod.name)
+    return mod
+
+
 def topology_signature(mesh):
     """A cheap fingerprint of the mesh topology: counts plus a hash of the corner vertices.
 
@@ -70,8 +177,13 @@ def topology_signature(mesh):
     mesh.loops.foreach_get("vertex_index", corners)
     sizes = np.empty(len(mesh.polygons), dtype=np.int32)
     mesh.polygons.foreach_get("loop_total", sizes)
-    digest = hash((corners.tobytes(), sizes.tobytes()))
+    digest = hashlib.blake2b(corners.tobytes() + sizes.tobytes(), digest_size=8).hexdigest()
     return (len(mesh.vertices), len(mesh.edges), len(mesh.loops), len(mesh.polygons), digest)
+
+
+def topology_text(mesh):
+    """``topology_signature`` as a string, stable across sessions (saved with the file)."""
+    return ",".join(str(v) for v in topology_signature(mesh))
 
 
 _triangle_cache = {}

@@ -2,7 +2,7 @@
 
 import bpy
 
-from ..operators import bridge
+from ..operators import bridge, morph_live
 from ..operators.inbetween import selected_targets
 
 
@@ -61,4 +61,91 @@ class LOGEXP_PT_inbetween(bpy.types.Panel):
         op.timing = settings.timing
 
 
-classes = (LOGEXP_OT_inbetween_range_from_keys, LOGEXP_PT_inbetween)
+class LOGEXP_UL_morph_constraints(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property,
+                  index=0):
+        obj = data.id_data
+        row = layout.row(align=True)
+        row.prop_search(item, "vertex_group", obj, "vertex_groups", text="")
+        row.prop(item, "curve", text="")
+        row.prop(item, "hard", text="", icon="PINNED" if item.hard else "UNPINNED")
+        if not item.hard:
+            row.prop(item, "weight", text="")
+
+
+class LOGEXP_UL_blend_keys(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property,
+                  index=0):
+        obj = data.id_data
+        row = layout.row(align=True)
+        if obj.data.shape_keys:
+            row.prop_search(item, "key", obj.data.shape_keys, "key_blocks", text="")
+        row.prop(item, "weight", text="")
+
+
+class LOGEXP_PT_morph(bpy.types.Panel):
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "LogExp"
+    bl_label = "Morph"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        s = obj.logexp_morph
+        keys = obj.data.shape_keys
+        if keys is None:
+            layout.label(text="Add shape keys to morph between", icon="INFO")
+            return
+        layout.prop(s, "mode", expand=True)
+        col = layout.column()
+        col.use_property_split = True
+        if s.mode == "TWO_KEY":
+            col.prop_search(s, "source_key", keys, "key_blocks")
+            col.prop_search(s, "target_key", keys, "key_blocks")
+            col.prop(s, "interpolation")
+            col.prop(s, "turns")
+        col.prop(s, "area_weighting")
+        if s.mode == "TWO_KEY":
+            layout.label(text="Path Constraints")
+            row = layout.row()
+            row.template_list("LOGEXP_UL_morph_constraints", "", s, "constraints", s,
+                              "constraint_index", rows=2)
+            sub = row.column(align=True)
+            sub.operator("logexp.morph_constraint_add", icon="ADD", text="")
+            sub.operator("logexp.morph_constraint_remove", icon="REMOVE", text="")
+            layout.prop(s, "factor", slider=True)
+        else:
+            row = layout.row()
+            row.template_list("LOGEXP_UL_blend_keys", "", s, "blend_keys", s, "blend_index",
+                              rows=3)
+            sub = row.column(align=True)
+            sub.operator("logexp.morph_blend_key_add", icon="ADD", text="")
+            sub.operator("logexp.morph_blend_key_remove", icon="REMOVE", text="")
+        row = layout.row(align=True)
+        row.operator("logexp.morph_bind", text="Re-bind" if s.bound else "Bind", icon="LINKED")
+        row.operator("logexp.morph_unbind", text="Unbind", icon="UNLINKED")
+        message = morph_live.status(obj)
+        if message:
+            layout.label(text=message, icon="ERROR")
+        box = layout.box()
+        box.label(text="Bake")
+        col = box.column()
+        col.use_property_split = True
+        col.prop(s, "inbetweens")
+        col.operator("logexp.morph_bake", text="Bake In-betweens").target = "INBETWEENS"
+        row = col.row(align=True)
+        row.prop(s, "frame_start")
+        row.prop(s, "frame_end")
+        col.prop(s, "cache_path")
+        col.operator("logexp.morph_bake", text="Bake Point Cache").target = "POINTCACHE"
+        layout.operator("logexp.morph_show_distortion", icon="MOD_VERTEX_WEIGHT")
+
+
+classes = (LOGEXP_OT_inbetween_range_from_keys, LOGEXP_PT_inbetween,
+           LOGEXP_UL_morph_constraints, LOGEXP_UL_blend_keys, LOGEXP_PT_morph)

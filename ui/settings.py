@@ -1,8 +1,10 @@
 """Settings saved with the file: one PropertyGroup per tool behind ``Scene.logexp``."""
 
 import bpy
-from bpy.props import EnumProperty, IntProperty, PointerProperty
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
+                       IntProperty, PointerProperty, StringProperty)
 
+from ..operators import morph_live
 from ..operators.inbetween import METHOD_ITEMS, TIMING_ITEMS
 
 
@@ -19,16 +21,79 @@ class LOGEXP_PG_settings(bpy.types.PropertyGroup):
     inbetween: PointerProperty(type=LOGEXP_PG_inbetween)
 
 
-classes = (LOGEXP_PG_inbetween, LOGEXP_PG_settings)
+def _curve_poll(self, obj):
+    return obj.type == "CURVE"
+
+
+class LOGEXP_PG_morph_constraint(bpy.types.PropertyGroup):
+    vertex_group: StringProperty(name="Vertex Group",
+                                 description="Vertices whose path follows the curve")
+    curve: PointerProperty(name="Curve", type=bpy.types.Object, poll=_curve_poll,
+                           description="Curve whose shape the vertices follow from their "
+                           "source to their target position")
+    hard: BoolProperty(name="Exact", default=True,
+                       description="Follow the curve exactly; off follows it with a weight")
+    weight: FloatProperty(name="Weight", default=10.0, min=1e-6, soft_max=1000.0,
+                          description="How strongly a soft constraint pulls to its curve")
+
+
+class LOGEXP_PG_blend_key(bpy.types.PropertyGroup):
+    key: StringProperty(name="Shape Key", description="Shape key blended relative to the basis")
+    weight: FloatProperty(name="Weight", default=0.0, soft_min=0.0, soft_max=1.0,
+                          update=morph_live.on_setting_changed,
+                          description="Weight of this key in the rotation-aware blend")
+
+
+class LOGEXP_PG_morph(bpy.types.PropertyGroup):
+    mode: EnumProperty(name="Mode", default="TWO_KEY", items=[
+        ("TWO_KEY", "Two Keys", "Morph from a source key to a target key with one factor"),
+        ("BLEND", "N-way Blend", "Blend several keys with weights, rotation-aware"),
+    ])
+    source_key: StringProperty(name="Source", description="Shape key at factor 0")
+    target_key: StringProperty(name="Target", description="Shape key at factor 1")
+    interpolation: EnumProperty(name="Interpolation", default="LOG_EXP", items=[
+        ("LOG_EXP", "Log-Exp", "Rotation and stretch both by exp and log"),
+        ("LINEAR_STRETCH", "Linear Stretch", "Rotation by exp and log, stretch linearly"),
+    ])
+    area_weighting: BoolProperty(name="Area Weighting", default=True,
+                                 description="Weigh faces by their area in the solve")
+    turns: IntProperty(name="Extra Turns", default=0, soft_min=-3, soft_max=3,
+                       description="Whole turns added to the least rotation the keys allow")
+    factor: FloatProperty(name="Factor", default=0.0, soft_min=0.0, soft_max=1.0,
+                          update=morph_live.on_setting_changed,
+                          description="0 is the source, 1 the target; outside extrapolates. "
+                          "Keyframe it to animate the morph")
+    constraints: CollectionProperty(type=LOGEXP_PG_morph_constraint)
+    constraint_index: IntProperty(default=0)
+    blend_keys: CollectionProperty(type=LOGEXP_PG_blend_key)
+    blend_index: IntProperty(default=0)
+    inbetweens: IntProperty(name="In-betweens", default=3, min=1, max=64,
+                            description="Number of in-between shape keys to bake")
+    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
+    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
+    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="//morph.pc2",
+                               options={"PATH_SUPPORTS_BLEND_RELATIVE"},
+                               description="Point cache (.pc2) written by Bake Point Cache")
+    # Bind state, saved with the file so the morph resumes after reload.
+    bound: BoolProperty(default=False)
+    result_key: StringProperty(default="")
+    signature: StringProperty(default="")
+    muted: StringProperty(default="", description="Keys muted at Bind, restored at Unbind")
+
+
+classes = (LOGEXP_PG_inbetween, LOGEXP_PG_settings, LOGEXP_PG_morph_constraint,
+           LOGEXP_PG_blend_key, LOGEXP_PG_morph)
 
 
 def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Scene.logexp = PointerProperty(type=LOGEXP_PG_settings)
+    bpy.types.Object.logexp_morph = PointerProperty(type=LOGEXP_PG_morph)
 
 
 def unregister():
+    del bpy.types.Object.logexp_morph
     del bpy.types.Scene.logexp
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)
