@@ -131,17 +131,33 @@ def ensure_shape_key(obj, name, reference=None):
 
 
 def set_face_colors(mesh, name, rgba):
-    """Write per-polygon colours ``(polygons, 4)`` into a FACE float colour attribute."""
+    """Paint per-polygon colours ``(polygons, 4)`` into the colour attribute ``name``.
+
+    Colour attributes live on points or face corners (5.x lists no face-domain colours), so
+    every corner of a polygon gets the polygon's colour: flat per face in the viewport.
+    """
     attr = mesh.color_attributes.get(name)
-    if attr is not None and (attr.domain != "FACE" or attr.data_type != "FLOAT_COLOR"):
+    if attr is not None and (attr.domain != "CORNER" or attr.data_type != "FLOAT_COLOR"):
         mesh.color_attributes.remove(attr)
         attr = None
     if attr is None:
-        attr = mesh.color_attributes.new(name, "FLOAT_COLOR", "FACE")
-    buf = np.ascontiguousarray(rgba, dtype=np.float32).reshape(-1)
-    attr.data.foreach_set("color", buf)
+        attr = mesh.color_attributes.new(name, "FLOAT_COLOR", "CORNER")
+    sizes = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", sizes)
+    starts = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_start", starts)
+    per_corner = np.empty((len(mesh.loops), 4), dtype=np.float32)
+    per_corner[np.repeat(starts, sizes) + _ranges(sizes)] = np.repeat(
+        np.asarray(rgba, dtype=np.float32), sizes, axis=0)
+    attr.data.foreach_set("color", per_corner.reshape(-1))
     mesh.color_attributes.active_color = attr
     mesh.update()
+
+
+def _ranges(sizes):
+    """0..size-1 for every size, concatenated (vectorised)."""
+    ends = np.cumsum(sizes)
+    return np.arange(ends[-1] if len(ends) else 0) - np.repeat(ends - sizes, sizes)
 
 
 def triangle_polygons(mesh):

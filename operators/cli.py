@@ -39,6 +39,23 @@ def build_parser():
     p.add_argument("--method", choices=("screw", "logexp"), default="screw")
     p.add_argument("--timing", choices=("linear", "ease"), default="linear")
     p.add_argument("--output", required=True, help="blend file to write")
+
+    m = sub.add_parser("morph", help="rotation-aware shape-key morph, baked")
+    m.add_argument("--input", help="blend file to open first (default: the one already open)")
+    m.add_argument("--object", required=True, help="mesh object with shape keys")
+    m.add_argument("--source", help="shape key at factor 0 (two-key morph)")
+    m.add_argument("--target", help="shape key at factor 1 (two-key morph)")
+    m.add_argument("--blend", action="append", default=[], metavar="KEY[=WEIGHT]",
+                   help="N-way blend key (repeatable); weights keep their animation in the "
+                   "file unless given here")
+    m.add_argument("--interpolation", choices=("log-exp", "linear-stretch"), default="log-exp")
+    m.add_argument("--turns", type=int, default=0, help="extra whole turns")
+    m.add_argument("--frames", type=_frame_range, default=None,
+                   help="frame range START:END; an unkeyed factor is keyed 0 -> 1 over it")
+    m.add_argument("--bake", choices=("inbetweens", "pointcache", "none"), default="pointcache")
+    m.add_argument("--inbetweens", type=int, default=3, help="number of in-between keys")
+    m.add_argument("--cache", help="point cache file (default: next to the output file)")
+    m.add_argument("--output", required=True, help="blend file to write")
     return parser
 
 
@@ -89,6 +106,87 @@ def _run_inbetween(args):
     return 0
 
 
+def _call(op, override, **kwargs):
+    """Run an operator; its error report becomes the message of a RuntimeError."""
+    with bpy.context.temp_override(**override):
+        return op(**kwargs)
+
+
+def _run_morph(args):
+    import os
+
+    obj = bpy.data.objects.get(args.object)
+    if obj is None:
+        return _fail(f"no object named {args.object!r}")
+    if obj.type != "MESH":
+        return _fail(f"{args.object!r} is a {obj.type.lower()}, not a mesh")
+    s = obj.logexp_morph
+    if args.blend:
+        if args.source or args.target:
+            return _fail("give either --source/--target or --blend, not both")
+        if args.bake == "inbetweens":
+            return _fail("an N-way blend bakes to a point cache (--bake pointcache)")
+        s.mode = "BLEND"
+        s.blend_keys.clear()
+        for spec in args.blend:
+            name, _, weight = spec.partition("=")
+            item = s.blend_keys.add()
+            item.key = name
+            if weight:
+                try:
+                    item.weight = float(weight)
+                except ValueError:
+                    return _fail(f"--blend {spec!r}: the weight is not a number")
+    else:
+        if not (args.source and args.target):
+            return _fail("give --source and --target (or --blend for an N-way blend)")
+        s.mode = "TWO_KEY"
+        s.source_key, s.target_key = args.source, args.target
+        s.interpolation = args.interpolation.upper().replace("-", "_")
+        s.turns = args.turns
+    view_layer = bpy.context.view_layer
+    if obj.name in view_layer.objects:
+        view_layer.objects.active = obj
+    override = {"active_object": obj, "object": obj, "selected_objects": [obj]}
+    scene = bpy.context.scene
+    try:
+        _call(bpy.ops.logexp.morph_bind, override)
+        if args.frames:
+            s.frame_start, s.frame_end = args.frames
+            scene.frame_start, scene.frame_end = args.frames
+            if s.mode == "TWO_KEY" and not _animated(obj, "logexp_morph.factor"):
+                s.factor = 0.0
+                obj.keyframe_insert("logexp_morph.factor", frame=args.frames[0])
+                s.factor = 1.0
+                obj.keyframe_insert("logexp_morph.factor", frame=args.frames[1])
+        output = os.path.abspath(args.output)
+        bpy.ops.wm.save_as_mainfile(filepath=output)
+        if args.bake == "pointcache":
+            if not args.frames:
+                return _fail("--bake pointcache needs --frames START:END")
+            cache = args.cache or "//" + bpy.path.clean_name(f"{obj.name}_morph") + ".pc2"
+            s.cache_path = cache
+            _call(bpy.ops.logexp.morph_bake, override, target="POINTCACHE")
+        elif args.bake == "inbetweens":
+            s.inbetweens = args.inbetweens
+            _call(bpy.ops.logexp.morph_bake, override, target="INBETWEENS")
+    except RuntimeError as err:
+        return _fail(str(err).removeprefix("Error: ").strip())
+    bpy.ops.wm.save_mainfile()
+    print(f"logexp: wrote {output}")
+    return 0
+
+
+def _animated(obj, data_path):
+    ad = obj.animation_data
+    if ad is None or ad.action is None:
+        return False
+    from bpy_extras import anim_utils
+
+    bag = anim_utils.action_get_channelbag_for_slot(ad.action, ad.action_slot)
+    return bag is not None and any(fc.data_path == data_path for fc in bag.fcurves)
+
+
 def main(argv):
     """Run one subcommand; ``argv`` excludes the program and command name. Returns 0 on
     success, 1 on a reported error, 2 on bad arguments."""
@@ -104,6 +202,8 @@ def main(argv):
             return _fail(f"cannot open {args.input}: {err}")
     if args.subcommand == "inbetween":
         return _run_inbetween(args)
+    if args.subcommand == "morph":
+        return _run_morph(args)
     return _fail(f"unknown subcommand {args.subcommand!r}")
 
 

@@ -24,7 +24,14 @@ _busy = False
 
 
 def status(obj):
+    """Why the last evaluation was skipped, or ""."""
     return _status.get(obj.name_full, "")
+
+
+def notes(obj):
+    """The bound plan's warnings (e.g. zero-area faces left out), or []."""
+    hit = _plans.get(obj.name_full)
+    return list(hit[1].warnings) if hit else []
 
 
 def forget(obj=None):

@@ -133,6 +133,8 @@ class LOGEXP_PT_morph(bpy.types.Panel):
         message = morph_live.status(obj)
         if message:
             layout.label(text=message, icon="ERROR")
+        for note in morph_live.notes(obj):
+            layout.label(text=note, icon="INFO")
         box = layout.box()
         box.label(text="Bake")
         col = box.column()
