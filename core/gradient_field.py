@@ -44,17 +44,28 @@ class GradientField:
         self.n = len(V)
         m = len(self.faces)
         self.areas = mesh.face_areas(V, self.faces)
-        normals = mesh.face_normals(V, self.faces)
-        # P_f stored per component, (3, 3, m): the layout the per-face products below use.
-        self._P = np.eye(3)[:, :, None] - normals.T[:, None, :] * normals.T[None, :, :]
+        face_weights = self.areas if area_weighted else np.full(m, self.areas.mean())
+        # Corner form of G^T M: on face f the weighted gradient of corner k's hat function is
+        # h_fk = w_f grad(phi_k) = (w_f / 2a_f) n x (opposite edge). The three sum to zero and
+        # lie in the face plane, so (A_f P_f) h_fk = A_f h_fk and corner 2 follows from 0 and 1:
+        # G^T M T = sum_f (e_0 - e_2) (A_f h_f0)^T + (e_1 - e_2) (A_f h_f1)^T.
+        p0, p1, p2 = (V[self.faces[:, k]] for k in range(3))
+        unit = mesh.face_normals(V, self.faces)
+        scale = (face_weights / (2.0 * np.where(self.areas > 0, self.areas, 1.0)))[:, None]
+        h0 = scale * np.cross(unit, p2 - p1)
+        h1 = scale * np.cross(unit, p0 - p2)
+        self.corner_gradients = np.stack([h0.T, h1.T])  # (2, 3, m) per-component layout
+        f0, f1, f2 = self.faces.T
+        cols = np.arange(m)
+        rows = np.concatenate([f0, f2, f1, f2])
+        cols = np.concatenate([cols, cols, cols + m, cols + m])
+        vals = np.concatenate([np.ones(m), -np.ones(m), np.ones(m), -np.ones(m)])
+        self._scatter = sp.csr_matrix((vals, (rows, cols)), shape=(self.n, 2 * m))
         if m:
             G = mesh.gradient(V, self.faces)
-            face_weights = self.areas if area_weighted else np.full(m, self.areas.mean())
             weights = np.tile(face_weights, 3)
-            self._GtM = (G.T @ sp.diags(weights)).tocsr()
-            self.laplacian = (self._GtM @ G).tocsc()
+            self.laplacian = (G.T @ sp.diags(weights) @ G).tocsc()
         else:
-            self._GtM = sp.csr_matrix((self.n, 0))
             self.laplacian = sp.csc_matrix((self.n, self.n))
 
     def divergence(self, A):
@@ -70,9 +81,14 @@ class GradientField:
             A = np.moveaxis(A, 0, -1)
         if A.shape != (3, 3, m):
             raise ValueError(f"A: expected shape ({m}, 3, 3) or (3, 3, {m}), got {A.shape}")
-        P = self._P
-        # T[d*m + f, c] = (A_f P_f)[c, d], summed over the inner index per component.
-        AP = A[:, 0, None, :] * P[None, 0] + A[:, 1, None, :] * P[None, 1] \
-            + A[:, 2, None, :] * P[None, 2]
-        T = np.transpose(AP, (1, 2, 0)).reshape(3 * m, 3)
-        return self._GtM @ T
+        h = self.corner_gradients
+        Ah = np.empty((2, 3, m))
+        for k in range(2):
+            for c in range(3):
+                Ah[k, c] = A[c, 0] * h[k, 0] + A[c, 1] * h[k, 1] + A[c, 2] * h[k, 2]
+        return self.divergence_of_products(Ah)
+
+    def divergence_of_products(self, Ah):
+        """``G^T M T`` from the products ``A_f h_fk`` for corners k = 0, 1, (2, 3, m')."""
+        m = len(self.faces)
+        return self._scatter @ np.ascontiguousarray(np.transpose(Ah, (0, 2, 1))).reshape(2 * m, 3)

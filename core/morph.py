@@ -34,6 +34,17 @@ from .solve import DirichletSolver
 INTERPOLATIONS = ("log-exp", "linear stretch")
 ANCHORINGS = ("barycenter", "vertex")
 TWO_PI = 2.0 * np.pi
+_PARALLEL_FACES = 20000  # below this the thread hand-off costs more than it saves
+_pool = None
+
+
+def _thread_pool():
+    global _pool
+    if _pool is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="logexp-morph")
+    return _pool
 
 
 @dataclass
@@ -102,29 +113,39 @@ def consistent_rotations(omega, R, adjacency, areas, turns=0):
         faces = level_order[lo:hi]
         out[faces] = so3.nearest_branch(out[faces], out[pred[faces]])
 
-    # Least total rotation: shift each component by the same number of turns along each
-    # face's own axis, choosing the k that minimises sum a_f |theta_f + 2 pi k|.
+    # Least total rotation. Whole turns are added along one oriented axis per face: the face
+    # axis u_f flipped to agree with the component's dominant axis (the top eigenvector of
+    # sum a_f u_f u_f^T, oriented so the component turns positively about it). Shifting along
+    # each face's raw axis would go opposite ways where the angle changes sign.
     theta = np.linalg.norm(out, axis=-1)
-    axis = out / np.where(theta > 1e-12, theta, 1.0)[:, None]
-    span = int(np.ceil(theta.max() / TWO_PI)) + 1
+    has_axis = theta > 1e-12
+    axis = out / np.where(has_axis, theta, 1.0)[:, None]
+    scatter = np.zeros((count, 3, 3))
+    for a in range(3):
+        for b in range(3):
+            scatter[:, a, b] = np.bincount(labels, weights=areas * axis[:, a] * axis[:, b],
+                                           minlength=count)
+    _, vecs = np.linalg.eigh(scatter)
+    dominant = vecs[:, :, -1]
+    dominant[np.all(scatter == 0, axis=(1, 2))] = (0.0, 0.0, 1.0)
+    sign = np.where(np.sum(axis * dominant[labels], axis=-1) < 0, -1.0, 1.0)
+    signed = sign * theta
+    heading = np.bincount(labels, weights=areas * signed, minlength=count)
+    flip = np.where(heading < 0, -1.0, 1.0)
+    dominant *= flip[:, None]
+    sign *= flip[labels]
+    signed *= flip[labels]
+    oriented = np.where(has_axis[:, None], sign[:, None] * axis, dominant[labels])
+    span = int(np.ceil(np.abs(signed).max() / TWO_PI)) + 1
     ks = np.arange(-span, span + 1)
-    cost = np.abs(theta[None, :] + TWO_PI * ks[:, None]) * areas[None, :]
     per_component = np.zeros((len(ks), count))
-    for row in range(len(ks)):
-        per_component[row] = np.bincount(labels, weights=cost[row], minlength=count)
+    for row, k in enumerate(ks):
+        per_component[row] = np.bincount(labels, weights=areas * np.abs(signed + TWO_PI * k),
+                                         minlength=count)
     best = ks[np.argmin(per_component, axis=0)]
     extra = np.broadcast_to(np.asarray(turns, dtype=np.int64), (count,))
     shift = (best + extra)[labels].astype(np.float64)
-    out = (theta + TWO_PI * shift)[:, None] * axis
-    # Faces with no rotation have no axis of their own: give them the component's mean axis.
-    still = theta <= 1e-12
-    if np.any(still & (shift != 0)):
-        mean_axis = np.zeros((count, 3))
-        for d in range(3):
-            mean_axis[:, d] = np.bincount(labels, weights=areas * axis[:, d], minlength=count)
-        norms = np.linalg.norm(mean_axis, axis=1, keepdims=True)
-        mean_axis = np.where(norms > 0, mean_axis / np.where(norms > 0, norms, 1), [0, 0, 1.0])
-        out[still] = (TWO_PI * shift[still])[:, None] * mean_axis[labels[still]]
+    out = (signed + TWO_PI * shift)[:, None] * oriented
     return out, labels
 
 
@@ -220,7 +241,8 @@ class _Rebuild:
         self.anchoring = anchoring
         self.anchor_component = np.flatnonzero(needs_anchor)
         fixed = np.concatenate([self.anchors, hard_idx, self.loose])
-        self.solver = DirichletSolver(L, fixed)
+        soft_idx = np.concatenate([s[0] for s in soft]) if soft else None
+        self.solver = DirichletSolver(L, fixed, grounded=soft_idx)
         self._fixed_layout = (len(self.anchors), len(hard_idx))
 
     def barycenters(self, X):
@@ -232,9 +254,9 @@ class _Rebuild:
                                     minlength=self.components)
         return out / self.component_mass[:, None]
 
-    def positions(self, A, t, anchor_positions, component_targets, loose_positions):
-        """Solve for positions; ``A`` the per-face maps (m', 3, 3) or (3, 3, m')."""
-        rhs = self.field.divergence(A)
+    def positions(self, rhs, t, anchor_positions, component_targets, loose_positions):
+        """Solve for positions given the right-hand side ``G^T M T`` (n, 3)."""
+        rhs = rhs.copy() if self.soft else rhs
         for idx, pc in self.soft:
             target = _path_values(pc, t, len(idx))
             np.add.at(rhs, idx, pc.weight * target)
@@ -296,11 +318,20 @@ class MorphPlan:
         omega, Y, self.face_components = face_parameters(
             source, target, kept, rotation_consistency, turns)
         self.omega = omega
-        # Fixed eigenbasis of each stretch: exp(t Y) = Q diag(exp(t mu)) Q^T per frame
-        # without an eigendecomposition per frame.
-        self._mu, Q = np.linalg.eigh(Y)
-        self._Q = np.moveaxis(Q, 0, -1)  # (3, 3, m) per-component layout
-        self._S = np.moveaxis(sym.exp(Y), 0, -1) if interpolation == "linear stretch" else None
+        h = self._rebuild.field.corner_gradients  # (2, 3, m): weighted hat gradients
+        if interpolation == "linear stretch":
+            self._S = sym.exp(Y)
+            # S_f h_fk for both corners, (2, 3, m)
+            self._Sh = np.einsum("mcd,kdm->kcm", self._S, h)
+        else:
+            # Fixed eigenbasis of each stretch, so exp(t Y) h = sum_i e^(t mu_i) q_i (q_i . h)
+            # costs no eigendecomposition per frame.
+            mu, Q = np.linalg.eigh(Y)
+            self._mu = np.ascontiguousarray(mu.T)  # (3, m)
+            self._q = np.ascontiguousarray(np.transpose(Q, (1, 2, 0)))  # [d, i] -> (m,)
+            self._beta = np.einsum("mdi,kdm->ikm", Q, h)  # (3 eigen, 2 corners, m)
+        self._h = h
+        self._omega_T = np.ascontiguousarray(omega.T)
         self._c0 = self._rebuild.barycenters(source)
         self._c1 = self._rebuild.barycenters(target)
         self._barycenter_paths = barycenter_paths or {}
@@ -313,25 +344,58 @@ class MorphPlan:
         """Number of connected components that move as shapes (loose vertices excluded)."""
         return self._rebuild.components
 
-    def face_maps(self, t):
-        """Per-face maps at time t, (3, 3, m) in per-component layout."""
-        R = np.moveaxis(so3.exp(t * self.omega), 0, -1)
+    def _stretched_gradients(self, t, part):
+        """``S_f(t) h_fk`` for both corners over the faces ``part`` (a slice), (2, 3, m)."""
         if self.interpolation == "linear stretch":
-            S = (1.0 - t) * np.eye(3)[:, :, None] + t * self._S
-        else:
-            e = np.exp(t * self._mu).T  # (3, m)
-            Q = self._Q
-            S = np.empty_like(Q)
-            for a in range(3):
-                for b in range(a, 3):
-                    S[a, b] = Q[a, 0] * Q[b, 0] * e[0] + Q[a, 1] * Q[b, 1] * e[1] \
-                        + Q[a, 2] * Q[b, 2] * e[2]
-                    S[b, a] = S[a, b]
-        A = np.empty_like(R)
-        for a in range(3):
-            for b in range(3):
-                A[a, b] = R[a, 0] * S[0, b] + R[a, 1] * S[1, b] + R[a, 2] * S[2, b]
-        return A
+            return (1.0 - t) * self._h[:, :, part] + t * self._Sh[:, :, part]
+        e = np.exp(t * self._mu[:, part])
+        gamma = e[:, None, :] * self._beta[:, :, part]  # (3, 2, m)
+        q = self._q[:, :, part]
+        out = np.empty((2, 3, e.shape[1]))
+        for k in range(2):
+            g0, g1, g2 = gamma[0, k], gamma[1, k], gamma[2, k]
+            for d in range(3):
+                out[k, d] = q[d, 0] * g0 + q[d, 1] * g1 + q[d, 2] * g2
+        return out
+
+    def _face_products_part(self, t, part, out):
+        w = t * self._omega_T[:, part]
+        R = so3.exp_components(w[0], w[1], w[2])
+        Sh = self._stretched_gradients(t, part)
+        for k in range(2):
+            s0, s1, s2 = Sh[k, 0], Sh[k, 1], Sh[k, 2]
+            for c in range(3):
+                r = R[c]
+                out[k, c, part] = r[0] * s0 + r[1] * s1 + r[2] * s2
+
+    def face_products(self, t):
+        """``A_f(t) h_fk`` for both corners, (2, 3, m): what the Poisson right-hand side needs
+        of the per-face maps (``A_f(t) = exp(t X_f) S_f(t)``), computed per component.
+
+        numpy's elementwise arithmetic releases the GIL, so large meshes are split in halves
+        computed on two threads (the back-substitution that follows cannot be split so).
+        """
+        m = self._omega_T.shape[1]
+        out = np.empty((2, 3, m))
+        if m < _PARALLEL_FACES:
+            self._face_products_part(t, slice(0, m), out)
+            return out
+        half = m // 2
+        pool = _thread_pool()
+        job = pool.submit(self._face_products_part, t, slice(half, m), out)
+        self._face_products_part(t, slice(0, half), out)
+        job.result()
+        return out
+
+    def face_maps(self, t):
+        """Per-face maps ``A_f(t)`` at time t, (m, 3, 3) (for inspection; evaluation uses
+        ``face_products``)."""
+        R = so3.exp(t * self.omega)
+        if self.interpolation == "linear stretch":
+            return R @ ((1.0 - t) * np.eye(3) + t * self._S)
+        Q = np.transpose(self._q, (2, 0, 1))
+        S = (Q * np.exp(t * self._mu).T[:, None, :]) @ np.swapaxes(Q, -1, -2)
+        return R @ S
 
     def evaluate(self, t):
         """Positions (n, 3) at time t (0 = source, 1 = target; outside extrapolates)."""
@@ -344,7 +408,8 @@ class MorphPlan:
         for comp, curve in self._barycenter_paths.items():
             targets[comp] = np.asarray(curve(t), dtype=np.float64).reshape(3)
         anchors = lerp[rb.anchors]
-        return rb.positions(self.face_maps(t), t, anchors, targets, lerp[rb.loose])
+        rhs = rb.field.divergence_of_products(self.face_products(t))
+        return rb.positions(rhs, t, anchors, targets, lerp[rb.loose])
 
 
 def prepare_morph(source, target, faces, *, interpolation="log-exp", area_weighting=True,
@@ -408,10 +473,11 @@ class BlendPlan:
         omega = np.tensordot(w, self._omega, axes=1)
         Y = np.tensordot(w, self._Y, axes=1)
         A = so3.exp(omega) @ sym.exp(Y)
+        rhs = rb.field.divergence(A)
         offsets = self.keys - self.basis[None]
         lerp = self.basis + np.tensordot(w, offsets, axes=1)
         targets = self._c_basis + np.tensordot(w, self._c_keys - self._c_basis[None], axes=1)
-        return rb.positions(A, 0.0, lerp[rb.anchors], targets, lerp[rb.loose])
+        return rb.positions(rhs, 0.0, lerp[rb.anchors], targets, lerp[rb.loose])
 
 
 def prepare_blend(basis, keys, faces, *, area_weighting=True, rotation_consistency=True,

@@ -41,20 +41,25 @@ def exp(omega):
     elementwise products per entry: it runs per face per frame.
     """
     w = _checks.batch(omega, (3,), "omega")
-    x, y, z = w[..., 0], w[..., 1], w[..., 2]
+    rows = exp_components(w[..., 0], w[..., 1], w[..., 2])
+    return np.stack([np.stack(row, -1) for row in rows], -2)
+
+
+def exp_components(x, y, z):
+    """Rodrigues on separate component arrays: returns the nine entries ``R[a][b]`` as
+    arrays shaped like ``x``. The structure-of-arrays form of ``exp`` for per-face loops
+    (contiguous arrays, no stacking); inputs are trusted (no checks)."""
     theta = np.sqrt(x * x + y * y + z * z)
     c = np.cos(theta)
     a = _checks.sinc(theta)
     b = 0.5 * _checks.sinc(0.5 * theta) ** 2
     ax, ay, az = a * x, a * y, a * z
-    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
-    return np.stack(
-        [
-            np.stack([c + b * x * x, bxy - az, bxz + ay], -1),
-            np.stack([bxy + az, c + b * y * y, byz - ax], -1),
-            np.stack([bxz - ay, byz + ax, c + b * z * z], -1),
-        ],
-        -2,
+    bx, by = b * x, b * y
+    bxy, bxz, byz = bx * y, bx * z, by * z
+    return (
+        (c + bx * x, bxy - az, bxz + ay),
+        (bxy + az, c + by * y, byz - ax),
+        (bxz - ay, byz + ax, c + b * z * z),
     )
 
 

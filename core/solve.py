@@ -19,22 +19,29 @@ class DirichletSolver:
     Parameters
     ----------
     L : (n, n) sparse symmetric matrix, positive definite once the fixed rows are removed
-    fixed : (k,) int vertex indices whose values are given at solve time
+    fixed : (k,) int vertex indices whose values are given at solve time, in the order
+        ``solve`` takes their values
+    grounded : (j,) int, optional; vertices whose row carries a penalty on the diagonal
+        (soft constraints), which makes their part definite without a fixed vertex
     """
 
-    def __init__(self, L, fixed):
+    def __init__(self, L, fixed, grounded=None):
         L = sp.csc_matrix(L, dtype=np.float64)
         n = L.shape[0]
         if L.shape != (n, n):
             raise ValueError(f"L: expected a square matrix, got {L.shape}")
-        fixed = np.unique(np.asarray(fixed, dtype=np.int64))
-        if fixed.size and (fixed[0] < 0 or fixed[-1] >= n):
+        fixed = np.asarray(fixed, dtype=np.int64).reshape(-1)
+        if fixed.size and (fixed.min() < 0 or fixed.max() >= n):
             raise ValueError(f"fixed: index out of range 0..{n - 1}")
+        if len(np.unique(fixed)) != len(fixed):
+            raise ValueError("fixed: a vertex is listed twice; give each fixed vertex once")
         # A part of the matrix graph with no fixed vertex leaves L singular there (translation
         # is free); SuperLU does not reliably notice, so check before factoring.
         count, labels = csgraph.connected_components(L, directed=False)
         anchored = np.zeros(count, dtype=bool)
         anchored[labels[fixed]] = True
+        if grounded is not None:
+            anchored[labels[np.asarray(grounded, dtype=np.int64)]] = True
         if not anchored.all():
             raise ValueError(
                 f"{int((~anchored).sum())} connected part(s) have no fixed vertex, so their "
@@ -61,7 +68,8 @@ class DirichletSolver:
         rhs = np.asarray(rhs, dtype=np.float64)
         squeeze = rhs.ndim == 1
         rhs = rhs.reshape(self.n, -1)
-        known = np.asarray(fixed_values, dtype=np.float64).reshape(len(self.fixed), -1)
+        known = np.asarray(fixed_values, dtype=np.float64).reshape(len(self.fixed),
+                                                                    rhs.shape[1])
         x = np.empty((self.n, rhs.shape[1]))
         x[self.fixed] = known
         if self._lu is not None:

@@ -17,7 +17,9 @@ TIMING_ITEMS = [
     ("LINEAR", "Linear", "Constant speed between the two keys"),
     ("EASE", "Ease In-Out", "Slow in and slow out, like Blender's default keys"),
 ]
-_CHANGE_TOL = 1e-9  # a channel whose in-between values move less than this is left unkeyed
+# A channel whose in-between values move less than this is left unkeyed. Channels are float32
+# and the path starts from a polar decomposition of them, so a still channel reads ~1e-7 off.
+_CHANGE_TOL = 1e-5
 
 
 def selected_targets(context):

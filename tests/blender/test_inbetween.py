@@ -77,10 +77,16 @@ frames = list(range(1, 26))
 before = sample([obj], frames)
 ret, msg = run(frame_start=1, frame_end=25, step=2, method="LOGEXP", timing="LINEAR")
 after = sample([obj], frames)
-result = {"ret": ret, "msg": msg, "before": before, "after": after}
+ad = obj.animation_data
+bag = anim_utils.action_get_channelbag_for_slot(ad.action, ad.action_slot)
+result = {"ret": ret, "msg": msg, "before": before, "after": after,
+          "paths": sorted({fc.data_path for fc in bag.fcurves})}
 """
     out = blender.run(code)
     assert out["ret"] == ["FINISHED"], out["msg"]
+    # Only the rotation was animated: location and scale stay unkeyed (float32 channel noise
+    # of ~1e-7 must not count as motion).
+    assert out["paths"] == ["rotation_euler"]
     R_before, R_after = rotations(out["before"]), rotations(out["after"])
     R0, R1 = R_after[0], R_after[-1]
     omega = so3.log(R0.T @ R1)
