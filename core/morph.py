@@ -218,6 +218,8 @@ class _Rebuild:
                     L[v, v] += pc.weight
             L = L.tocsc()
         self.hard_idx = hard_idx
+        # A hard constraint on a loose vertex simply moves it along its curve.
+        self.loose = np.setdiff1d(self.loose, hard_idx)
 
         # Which components are placed by barycenter (no constraint touches them).
         pinned = np.zeros(self.components, dtype=bool)
@@ -285,6 +287,7 @@ def _path_values(constraint, t, k):
 
 
 def _check_pair(source, target, faces):
+    source = _checks.batch(source, (3,), "source")
     source, faces = mesh.check(source, faces)
     target = _checks.batch(target, (3,), "target")
     if target.shape != source.shape:
@@ -406,7 +409,12 @@ class MorphPlan:
         lerp = (1.0 - t) * self.source + t * self.target
         targets = (1.0 - t) * self._c0 + t * self._c1
         for comp, curve in self._barycenter_paths.items():
-            targets[comp] = np.asarray(curve(t), dtype=np.float64).reshape(3)
+            point = np.asarray(curve(t), dtype=np.float64)
+            if point.shape != (3,) or not np.all(np.isfinite(point)):
+                raise ValueError(f"barycenter path of component {comp} returned "
+                                 f"{point.shape if point.shape != (3,) else 'non-finite'} "
+                                 "values; expected a finite (3,) point")
+            targets[comp] = point
         anchors = lerp[rb.anchors]
         rhs = rb.field.divergence_of_products(self.face_products(t))
         return rb.positions(rhs, t, anchors, targets, lerp[rb.loose])
@@ -440,9 +448,17 @@ def prepare_morph(source, target, faces, *, interpolation="log-exp", area_weight
     if anchoring not in ANCHORINGS:
         raise ValueError(f"anchoring: expected one of {ANCHORINGS}, got {anchoring!r}")
     source, target, faces = _check_pair(source, target, faces)
-    return MorphPlan(source, target, faces, interpolation, bool(area_weighting), turns,
+    if np.any(np.asarray(turns) != 0) and not rotation_consistency:
+        raise ValueError("turns need rotation_consistency=True: principal angles have no "
+                         "branch to add whole turns to")
+    plan = MorphPlan(source, target, faces, interpolation, bool(area_weighting), turns,
                      bool(rotation_consistency), list(path_constraints), barycenter_paths,
                      anchoring, rel_tol)
+    for comp in plan._barycenter_paths:
+        if not (isinstance(comp, (int, np.integer)) and 0 <= comp < plan.components):
+            raise ValueError(f"barycenter_paths: no component {comp!r}; the mesh has "
+                             f"{plan.components} (numbered 0..{plan.components - 1})")
+    return plan
 
 
 # ------------------------------------------------------------------------ N-way blend
