@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import inbetween, morph, morph_live
+from . import inbetween, live, morph, morph_live
 
 _modules = (inbetween, morph)
 
@@ -11,11 +11,13 @@ def register():
     for module in _modules:
         for cls in module.classes:
             bpy.utils.register_class(cls)
+    live.register()
     morph_live.register()
 
 
 def unregister():
     morph_live.unregister()
+    live.unregister()
     for module in reversed(_modules):
         for cls in reversed(module.classes):
             bpy.utils.unregister_class(cls)

@@ -1,14 +1,12 @@
 """Shape-key morph operators: Bind, Bake (in-betweens or point cache), Unbind, Distortion."""
 
-import os
-
 import bpy
 import numpy as np
 from bpy.props import EnumProperty
 
 from ..core import mesh as mesh_core
 from ..core import pointcache
-from . import bridge, morph_live
+from . import bridge, live, morph_live
 
 DISTORTION_ATTRIBUTE = "LogExp Distortion"
 DISTORTION_FULL_SCALE = 0.25  # |log S| painted fully red: a quarter more or less length
@@ -66,9 +64,8 @@ class LOGEXP_OT_morph_bind(bpy.types.Operator):
         settings.result_key = result.name
         settings.signature = bridge.topology_text(obj.data)
         settings.bound = True
-        # Rendering runs on another thread: the live morph may only write while it waits.
-        context.scene.render.use_lock_interface = True
-        morph_live._plans[obj.name_full] = (morph_live.plan_key(obj), plan)
+        live.lock_interface_for_render(context.scene)
+        morph_live.remember(obj, plan)
         morph_live.apply(obj)
         notes = "; ".join(plan.warnings)
         self.report({"WARNING"} if notes else {"INFO"},
@@ -238,40 +235,17 @@ def _copy_factor_animation(obj, slider):
 def bake_point_cache(context, obj, plan):
     """Evaluate every frame of the range into a .pc2 file and play it with Mesh Cache."""
     settings = obj.logexp_morph
-    scene = context.scene
-    f0, f1 = settings.frame_start, settings.frame_end
-    if f1 < f0:
-        raise ValueError(f"End frame ({f1}) comes before start frame ({f0})")
-    path = settings.cache_path
-    if not path:
-        raise ValueError("Give a cache file path")
-    if path.startswith("//") and not bpy.data.filepath:
-        raise ValueError("Save the .blend file first (the cache path is relative to it), or "
-                         "give an absolute cache path")
-    absolute = bpy.path.abspath(path)
-    folder = os.path.dirname(absolute) or "."
-    if not os.path.isdir(folder):
-        raise ValueError(f"The folder of the cache file does not exist: {folder}")
-    wm = context.window_manager
-    current = (scene.frame_current, scene.frame_subframe)
-    frames = np.empty((f1 - f0 + 1, len(obj.data.vertices), 3))
-    wm.progress_begin(0, len(frames))
-    try:
-        for i, frame in enumerate(range(f0, f1 + 1)):
-            scene.frame_set(frame)
-            frames[i] = morph_live.evaluate(obj, plan)
-            wm.progress_update(i + 1)
-    finally:
-        wm.progress_end()
-        scene.frame_set(current[0], subframe=current[1])
-    pointcache.write_pc2(absolute, frames, start=f0, rate=1.0)
+    absolute = live.bake_point_cache(context, obj, lambda: morph_live.evaluate(obj, plan),
+                                     settings.frame_start, settings.frame_end,
+                                     settings.cache_path)
+    keys = obj.data.shape_keys
+    names = (settings.source_key, settings.target_key)
     unbind(obj)
-    for block in obj.data.shape_keys.key_blocks:
-        if block.name in (settings.source_key, settings.target_key) and \
-                block != obj.data.shape_keys.reference_key:
+    for block in keys.key_blocks:
+        if block.name in names and block != keys.reference_key:
             block.mute = True
-    bridge.add_mesh_cache(obj, path, f0)
-    return f"Baked frames {f0}-{f1} to {absolute} and added a Mesh Cache modifier"
+    return (f"Baked frames {settings.frame_start}-{settings.frame_end} to {absolute} and "
+            "added a Mesh Cache modifier")
 
 
 class LOGEXP_OT_morph_show_distortion(bpy.types.Operator):

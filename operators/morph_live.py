@@ -9,18 +9,17 @@ the evaluated mesh is the morph and the user's other keys still add on top.
 
 import bpy
 import numpy as np
-from bpy.app.handlers import persistent
 
 from ..core import curves
 from ..core import morph as morph_core
-from . import bridge
+from . import bridge, live
 
 RESULT_KEY = "LogExp Morph"
 INTERPOLATION = {"LOG_EXP": "log-exp", "LINEAR_STRETCH": "linear stretch"}
 
+TOOL = "morph"
 _plans = {}  # Object.name_full -> (plan key, plan)
 _status = {}  # Object.name_full -> message shown in the panel when evaluation was skipped
-_busy = False
 
 
 def status(obj):
@@ -39,10 +38,10 @@ def forget(obj=None):
     if obj is None:
         _plans.clear()
         _status.clear()
-        bridge.clear_caches()
     else:
         _plans.pop(obj.name_full, None)
         _status.pop(obj.name_full, None)
+        live.invalidate(TOOL, obj)
 
 
 def check_object(obj):
@@ -160,6 +159,12 @@ def get_plan(obj):
     return plan
 
 
+def remember(obj, plan):
+    """Cache a freshly built plan for a bound object."""
+    _plans[obj.name_full] = (plan_key(obj), plan)
+    live.invalidate(TOOL, obj)
+
+
 def evaluate(obj, plan=None, factor=None):
     """Morphed positions (n, 3) of a bound object at its current factor (or weights)."""
     plan = plan or get_plan(obj)
@@ -169,11 +174,16 @@ def evaluate(obj, plan=None, factor=None):
     return plan.evaluate(settings.factor if factor is None else factor)
 
 
+def inputs(obj):
+    """What a frame's result depends on besides the plan: the factor or the weights."""
+    settings = obj.logexp_morph
+    if settings.mode == "BLEND":
+        return ("blend",) + tuple(item.weight for item in settings.blend_keys)
+    return ("factor", settings.factor)
+
+
 def apply(obj):
     """Evaluate a bound object's morph into its result key; returns False when skipped."""
-    global _busy
-    if _busy:
-        return False
     settings = obj.logexp_morph
     keys = obj.data.shape_keys
     block = keys.key_blocks.get(settings.result_key or RESULT_KEY) if keys else None
@@ -183,21 +193,26 @@ def apply(obj):
     if len(obj.data.vertices) != len(block.points):
         _status[obj.name_full] = "The mesh changed since Bind: press Bind again"
         return False
-    _busy = True
+    hit = _plans.get(obj.name_full)
+    if hit is not None and hit[0] == plan_key(obj) and live.unchanged(TOOL, obj, inputs(obj)):
+        return False  # same plan, same factor: the key already holds this result
     try:
         X = evaluate(obj)
-        bridge.set_shape_key_positions(block, X)
-        _status.pop(obj.name_full, None)
-        return True
     except ValueError as err:
         _status[obj.name_full] = str(err)
+        live.invalidate(TOOL, obj)
         return False
-    finally:
-        _busy = False
+    bridge.set_shape_key_positions(block, X)
+    _status.pop(obj.name_full, None)
+    return True
 
 
 def bound_objects(scene):
     return [o for o in scene.objects if o.type == "MESH" and o.logexp_morph.bound]
+
+
+def watched(obj):
+    return set()
 
 
 def on_setting_changed(self, context):
@@ -207,33 +222,20 @@ def on_setting_changed(self, context):
         apply(obj)
 
 
-@persistent
-def on_frame_change(scene, depsgraph=None):
-    for obj in bound_objects(scene):
-        apply(obj)
+class _Tool:
+    bound_objects = staticmethod(bound_objects)
+    apply = staticmethod(apply)
+    watched = staticmethod(watched)
+    forget = staticmethod(forget)
 
 
-@persistent
-def on_load(*_args):
-    forget()
-
-
-_handlers = (
-    (bpy.app.handlers.frame_change_post, on_frame_change),
-    (bpy.app.handlers.load_post, on_load),
-    (bpy.app.handlers.undo_post, on_load),
-    (bpy.app.handlers.redo_post, on_load),
-)
+tool = _Tool()
 
 
 def register():
-    for handlers, fn in _handlers:
-        if fn not in handlers:
-            handlers.append(fn)
+    live.register_tool(tool)
 
 
 def unregister():
-    for handlers, fn in _handlers:
-        while fn in handlers:
-            handlers.remove(fn)
+    live.unregister_tool(tool)
     forget()

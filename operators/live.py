@@ -1,0 +1,199 @@
+"""What the live tools share: the update handlers, result shape keys and point-cache bakes.
+
+Each tool (morph, edit, cage) registers an adapter object with:
+
+- ``bound_objects(scene)``: the objects it drives;
+- ``apply(obj)``: evaluate and write the result, returning False when skipped;
+- ``watched(obj)``: names of other objects whose change must re-evaluate ``obj`` (control
+  objects, cages), or an empty set;
+- ``forget(obj=None)``: drop cached plans (after load and undo everything is rebuilt lazily).
+
+Handlers are ``@persistent`` so they survive file loads. A frame change and the depsgraph
+update it causes would both evaluate: tools skip work when their inputs did not change
+(see ``unchanged``).
+"""
+
+import os
+
+import bpy
+import numpy as np
+from bpy.app.handlers import persistent
+
+from ..core import pointcache
+from . import bridge
+
+_tools = []
+_busy = False
+_last_inputs = {}  # (tool name, object) -> inputs of the last evaluation
+
+
+def register_tool(tool):
+    if tool not in _tools:
+        _tools.append(tool)
+
+
+def unregister_tool(tool):
+    if tool in _tools:
+        _tools.remove(tool)
+
+
+def unchanged(tool_name, obj, inputs):
+    """True when ``inputs`` (a tuple or an array) equal those of the last evaluation of
+    ``obj`` by this tool; records them otherwise."""
+    key = (tool_name, obj.name_full)
+    previous = _last_inputs.get(key)
+    same = previous is not None and _equal(previous, inputs)
+    if not same:
+        _last_inputs[key] = inputs
+    return same
+
+
+def invalidate(tool_name=None, obj=None):
+    """Forget recorded inputs so the next evaluation runs."""
+    if tool_name is None:
+        _last_inputs.clear()
+        return
+    _last_inputs.pop((tool_name, obj.name_full), None)
+
+
+def _equal(a, b):
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b))
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def result_key(obj, name):
+    """The result shape key ``name`` (value 1, relative to the basis), made if missing;
+    a Basis is added first when the mesh has no shape keys. Returns (key, created_basis)."""
+    created_basis = obj.data.shape_keys is None
+    if created_basis:
+        obj.shape_key_add(name="Basis", from_mix=False)
+    keys = obj.data.shape_keys
+    block = bridge.ensure_shape_key(obj, name, keys.reference_key)
+    block.value = 1.0
+    block.mute = False
+    return block, created_basis
+
+
+def remove_result_key(obj, name, remove_basis=False):
+    keys = obj.data.shape_keys
+    if keys is None:
+        return
+    block = keys.key_blocks.get(name)
+    if block is not None:
+        obj.shape_key_remove(block)
+    if remove_basis and keys.key_blocks and len(keys.key_blocks) == 1:
+        obj.shape_key_clear()
+
+
+def _run(tool, obj):
+    global _busy
+    if _busy:
+        return False
+    _busy = True
+    try:
+        return tool.apply(obj)
+    finally:
+        _busy = False
+
+
+@persistent
+def on_frame_change(scene, depsgraph=None):
+    for tool in _tools:
+        for obj in tool.bound_objects(scene):
+            _run(tool, obj)
+
+
+@persistent
+def on_depsgraph_update(scene, depsgraph):
+    if _busy:
+        return  # our own writes
+    changed = set()
+    for update in depsgraph.updates:
+        id_ = update.id
+        if isinstance(id_, bpy.types.Object) and (update.is_updated_transform
+                                                   or update.is_updated_geometry):
+            changed.add(id_.original.name)
+    if not changed:
+        return
+    for tool in _tools:
+        for obj in tool.bound_objects(scene):
+            if tool.watched(obj) & changed:
+                _run(tool, obj)
+
+
+@persistent
+def on_load(*_args):
+    _last_inputs.clear()
+    bridge.clear_caches()
+    for tool in _tools:
+        tool.forget()
+
+
+_handlers = (
+    (bpy.app.handlers.frame_change_post, on_frame_change),
+    (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
+    (bpy.app.handlers.load_post, on_load),
+    (bpy.app.handlers.undo_post, on_load),
+    (bpy.app.handlers.redo_post, on_load),
+)
+
+
+def register():
+    for handlers, fn in _handlers:
+        if fn not in handlers:
+            handlers.append(fn)
+
+
+def unregister():
+    for handlers, fn in _handlers:
+        while fn in handlers:
+            handlers.remove(fn)
+    for tool in list(_tools):
+        tool.forget()
+    _last_inputs.clear()
+
+
+def lock_interface_for_render(scene):
+    """Rendering runs on another thread: live tools may only write while it waits."""
+    scene.render.use_lock_interface = True
+
+
+def check_cache_path(path):
+    """The absolute path of a cache file, or ValueError saying what to change."""
+    if not path:
+        raise ValueError("Give a cache file path")
+    if path.startswith("//") and not bpy.data.filepath:
+        raise ValueError("Save the .blend file first (the cache path is relative to it), or "
+                         "give an absolute cache path")
+    absolute = bpy.path.abspath(path)
+    folder = os.path.dirname(absolute) or "."
+    if not os.path.isdir(folder):
+        raise ValueError(f"The folder of the cache file does not exist: {folder}")
+    return absolute
+
+
+def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path):
+    """Write ``evaluate()`` at every frame of the range into a PC2 file and add a Mesh Cache
+    modifier that plays it. ``evaluate`` is called after ``frame_set`` of each frame."""
+    if frame_end < frame_start:
+        raise ValueError(f"End frame ({frame_end}) comes before start frame ({frame_start})")
+    absolute = check_cache_path(path)
+    scene = context.scene
+    wm = context.window_manager
+    current = (scene.frame_current, scene.frame_subframe)
+    frames = np.empty((frame_end - frame_start + 1, len(obj.data.vertices), 3))
+    wm.progress_begin(0, len(frames))
+    try:
+        for i, frame in enumerate(range(frame_start, frame_end + 1)):
+            scene.frame_set(frame)
+            frames[i] = evaluate()
+            wm.progress_update(i + 1)
+    finally:
+        wm.progress_end()
+        scene.frame_set(current[0], subframe=current[1])
+    pointcache.write_pc2(absolute, frames, start=frame_start, rate=1.0)
+    bridge.add_mesh_cache(obj, path, frame_start)
+    return absolute
