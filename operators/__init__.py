@@ -2,9 +2,9 @@
 
 import bpy
 
-from . import inbetween, live, morph, morph_live
+from . import edit, edit_live, inbetween, live, morph, morph_live
 
-_modules = (inbetween, morph)
+_modules = (inbetween, morph, edit)
 
 
 def register():
@@ -13,9 +13,11 @@ def register():
             bpy.utils.register_class(cls)
     live.register()
     morph_live.register()
+    edit_live.register()
 
 
 def unregister():
+    edit_live.unregister()
     morph_live.unregister()
     live.unregister()
     for module in reversed(_modules):

@@ -56,6 +56,19 @@ def build_parser():
     m.add_argument("--inbetweens", type=int, default=3, help="number of in-between keys")
     m.add_argument("--cache", help="point cache file (default: next to the output file)")
     m.add_argument("--output", required=True, help="blend file to write")
+
+    e = sub.add_parser("edit", help="Poisson mesh editing with handles, baked")
+    e.add_argument("--input", help="blend file to open first (default: the one already open)")
+    e.add_argument("--object", required=True, help="mesh object to edit")
+    e.add_argument("--anchor", default="", help="vertex group that stays at rest")
+    e.add_argument("--handle", action="append", default=[], metavar="GROUP:CONTROL",
+                   help="vertex group moved by a control object (repeatable)")
+    e.add_argument("--order", choices=("1", "2"), default="1", help="falloff order")
+    e.add_argument("--blend", choices=("logexp", "linear"), default="logexp")
+    e.add_argument("--frames", type=_frame_range, required=True, help="frames START:END")
+    e.add_argument("--bake", choices=("pointcache", "none"), default="pointcache")
+    e.add_argument("--cache", help="point cache file (default: next to the output file)")
+    e.add_argument("--output", required=True, help="blend file to write")
     return parser
 
 
@@ -177,6 +190,53 @@ def _run_morph(args):
     return 0
 
 
+def _run_edit(args):
+    import os
+
+    obj = bpy.data.objects.get(args.object)
+    if obj is None:
+        return _fail(f"no object named {args.object!r}")
+    if obj.type != "MESH":
+        return _fail(f"{args.object!r} is a {obj.type.lower()}, not a mesh")
+    if not args.handle:
+        return _fail("give at least one --handle GROUP:CONTROL")
+    s = obj.logexp_edit
+    s.handles.clear()
+    s.anchor_group = args.anchor
+    s.order = args.order
+    s.blend = args.blend.upper()
+    for spec in args.handle:
+        group, sep, control = spec.partition(":")
+        if not sep or not group or not control:
+            return _fail(f"--handle {spec!r}: expected GROUP:CONTROL")
+        ctrl = bpy.data.objects.get(control)
+        if ctrl is None:
+            return _fail(f"--handle {spec!r}: no object named {control!r}")
+        item = s.handles.add()
+        item.vertex_group, item.control = group, ctrl
+    view_layer = bpy.context.view_layer
+    if obj.name in view_layer.objects:
+        view_layer.objects.active = obj
+    override = {"active_object": obj, "object": obj, "selected_objects": [obj]}
+    scene = bpy.context.scene
+    current = scene.frame_current
+    try:
+        scene.frame_set(args.frames[0])  # bind with the controls where the shot starts
+        _call(bpy.ops.logexp.edit_bind, override)
+        scene.frame_set(current)
+        s.frame_start, s.frame_end = args.frames
+        output = os.path.abspath(args.output)
+        bpy.ops.wm.save_as_mainfile(filepath=output)
+        if args.bake == "pointcache":
+            s.cache_path = args.cache or "//" + bpy.path.clean_name(f"{obj.name}_edit") + ".pc2"
+            _call(bpy.ops.logexp.edit_bake, override)
+    except RuntimeError as err:
+        return _fail(str(err).removeprefix("Error: ").strip())
+    bpy.ops.wm.save_mainfile()
+    print(f"logexp: wrote {output}")
+    return 0
+
+
 def _animated(obj, data_path):
     ad = obj.animation_data
     if ad is None or ad.action is None:
@@ -204,6 +264,8 @@ def main(argv):
         return _run_inbetween(args)
     if args.subcommand == "morph":
         return _run_morph(args)
+    if args.subcommand == "edit":
+        return _run_edit(args)
     return _fail(f"unknown subcommand {args.subcommand!r}")
 
 

@@ -2,7 +2,7 @@
 
 import bpy
 
-from ..operators import bridge, morph_live
+from ..operators import bridge, edit_live, morph_live
 from ..operators.inbetween import selected_targets
 
 
@@ -149,5 +149,61 @@ class LOGEXP_PT_morph(bpy.types.Panel):
         layout.operator("logexp.morph_show_distortion", icon="MOD_VERTEX_WEIGHT")
 
 
+class LOGEXP_UL_edit_handles(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property,
+                  index=0):
+        obj = data.id_data
+        row = layout.row(align=True)
+        row.prop_search(item, "vertex_group", obj, "vertex_groups", text="")
+        row.prop(item, "control", text="")
+
+
+class LOGEXP_PT_edit(bpy.types.Panel):
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "LogExp"
+    bl_label = "Edit"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        s = obj.logexp_edit
+        col = layout.column()
+        col.use_property_split = True
+        col.prop_search(s, "anchor_group", obj, "vertex_groups")
+        layout.label(text="Handles (vertex group, control object)")
+        row = layout.row()
+        row.template_list("LOGEXP_UL_edit_handles", "", s, "handles", s, "handle_index",
+                          rows=2)
+        sub = row.column(align=True)
+        sub.operator("logexp.edit_handle_add", icon="ADD", text="")
+        sub.operator("logexp.edit_handle_remove", icon="REMOVE", text="")
+        col = layout.column()
+        col.use_property_split = True
+        col.prop(s, "order")
+        col.prop(s, "blend")
+        row = layout.row(align=True)
+        row.operator("logexp.edit_bind", text="Re-bind" if s.bound else "Bind", icon="LINKED")
+        row.operator("logexp.edit_unbind", text="Unbind", icon="UNLINKED")
+        layout.operator("logexp.edit_apply", icon="SHAPEKEY_DATA")
+        message = edit_live.status(obj)
+        if message:
+            layout.label(text=message, icon="ERROR")
+        for note in edit_live.notes(obj):
+            layout.label(text=note, icon="INFO")
+        box = layout.box()
+        row = box.row(align=True)
+        row.prop(s, "frame_start")
+        row.prop(s, "frame_end")
+        box.prop(s, "cache_path")
+        box.operator("logexp.edit_bake", icon="FILE_CACHE")
+
+
 classes = (LOGEXP_OT_inbetween_range_from_keys, LOGEXP_PT_inbetween,
-           LOGEXP_UL_morph_constraints, LOGEXP_UL_blend_keys, LOGEXP_PT_morph)
+           LOGEXP_UL_morph_constraints, LOGEXP_UL_blend_keys, LOGEXP_PT_morph,
+           LOGEXP_UL_edit_handles, LOGEXP_PT_edit)

@@ -2,9 +2,9 @@
 
 import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
-                       IntProperty, PointerProperty, StringProperty)
+                       FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 
-from ..operators import morph_live
+from ..operators import edit_live, morph_live
 from ..operators.inbetween import METHOD_ITEMS, TIMING_ITEMS
 
 
@@ -81,8 +81,48 @@ class LOGEXP_PG_morph(bpy.types.PropertyGroup):
     muted: StringProperty(default="", description="Keys muted at Bind, restored at Unbind")
 
 
+def _not_self(self, obj):
+    return obj != self.id_data
+
+
+class LOGEXP_PG_edit_handle(bpy.types.PropertyGroup):
+    vertex_group: StringProperty(name="Vertex Group", description="Vertices this handle moves")
+    control: PointerProperty(name="Control", type=bpy.types.Object, poll=_not_self,
+                             description="Object whose motion since Bind moves the handle")
+    bind_matrix: FloatVectorProperty(size=16, options={"HIDDEN"})
+    bind_euler: FloatVectorProperty(size=3, options={"HIDDEN"})
+    last_log: FloatVectorProperty(size=3, options={"HIDDEN"},
+                                  description="Rotation vector of the last solve (continuity)")
+
+
+class LOGEXP_PG_edit(bpy.types.PropertyGroup):
+    anchor_group: StringProperty(name="Anchor", description="Vertices that stay at rest")
+    handles: CollectionProperty(type=LOGEXP_PG_edit_handle)
+    handle_index: IntProperty(default=0)
+    order: EnumProperty(name="Falloff", default="1", items=[
+        ("1", "Harmonic", "Weights of order 1"),
+        ("2", "Biharmonic", "Weights of order 2: a smoother falloff"),
+    ])
+    blend: EnumProperty(name="Blend", default="LOGEXP", update=edit_live.on_setting_changed,
+                        items=[
+        ("LOGEXP", "Log-Exp", "Blend rotations and stretches in the Lie algebra"),
+        ("LINEAR", "Linear Matrices", "Blend 3x3 matrices linearly (collapses twists; for "
+         "comparison)"),
+    ])
+    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
+    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
+    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="//edit.pc2",
+                               options={"PATH_SUPPORTS_BLEND_RELATIVE"},
+                               description="Point cache (.pc2) written by Bake Point Cache")
+    bound: BoolProperty(default=False)
+    result_key: StringProperty(default="")
+    signature: StringProperty(default="")
+    created_basis: BoolProperty(default=False)
+    bind_matrix: FloatVectorProperty(size=16, options={"HIDDEN"})
+
+
 classes = (LOGEXP_PG_inbetween, LOGEXP_PG_settings, LOGEXP_PG_morph_constraint,
-           LOGEXP_PG_blend_key, LOGEXP_PG_morph)
+           LOGEXP_PG_blend_key, LOGEXP_PG_morph, LOGEXP_PG_edit_handle, LOGEXP_PG_edit)
 
 
 def register():
@@ -90,9 +130,11 @@ def register():
         bpy.utils.register_class(cls)
     bpy.types.Scene.logexp = PointerProperty(type=LOGEXP_PG_settings)
     bpy.types.Object.logexp_morph = PointerProperty(type=LOGEXP_PG_morph)
+    bpy.types.Object.logexp_edit = PointerProperty(type=LOGEXP_PG_edit)
 
 
 def unregister():
+    del bpy.types.Object.logexp_edit
     del bpy.types.Object.logexp_morph
     del bpy.types.Scene.logexp
     for cls in reversed(classes):
