@@ -2,9 +2,9 @@
 
 import bpy
 
-from . import edit, edit_live, inbetween, live, morph, morph_live
+from . import cage, cage_live, edit, edit_live, inbetween, live, morph, morph_live
 
-_modules = (inbetween, morph, edit)
+_modules = (inbetween, morph, edit, cage)
 
 
 def register():
@@ -14,9 +14,11 @@ def register():
     live.register()
     morph_live.register()
     edit_live.register()
+    cage_live.register()
 
 
 def unregister():
+    cage_live.unregister()
     edit_live.unregister()
     morph_live.unregister()
     live.unregister()

@@ -77,6 +77,37 @@ def vertex_group_indices(obj, name):
     return np.asarray(idx, dtype=np.int64)
 
 
+def vertex_group_weights(obj, name):
+    """Weights of vertex group ``name`` for every vertex, (n,) float64 (0 where unassigned).
+    Walks the vertices once (no bulk read exists): for small meshes such as cages, at Bind."""
+    group = obj.vertex_groups.get(name)
+    if group is None:
+        raise ValueError(f'"{obj.name}" has no vertex group "{name}"')
+    gi = group.index
+    weights = np.zeros(len(obj.data.vertices))
+    for v in obj.data.vertices:
+        for g in v.groups:
+            if g.group == gi:
+                weights[v.index] = g.weight
+    return weights
+
+
+def evaluated_mesh_in(obj, into_obj, depsgraph):
+    """Positions (n, 3) and triangles (m, 3) of ``obj``'s evaluated mesh (shape keys,
+    armature, modifiers, Edit Mode changes applied), in ``into_obj``'s local space."""
+    obj_eval = obj.evaluated_get(depsgraph)
+    mesh = obj_eval.to_mesh()
+    try:
+        X = vertex_positions(mesh)
+        mesh.calc_loop_triangles()
+        tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
+        mesh.loop_triangles.foreach_get("vertices", tris)
+    finally:
+        obj_eval.to_mesh_clear()
+    M = np.array(into_obj.matrix_world.inverted() @ obj_eval.matrix_world, dtype=np.float64)
+    return X @ M[:3, :3].T + M[:3, 3], tris.reshape(-1, 3).astype(np.int64)
+
+
 def curve_points(curve_obj, into_obj, resolution=64):
     """Polyline of a curve object's first spline, (k, 3), in ``into_obj``'s local space.
 

@@ -69,6 +69,16 @@ def build_parser():
     e.add_argument("--bake", choices=("pointcache", "none"), default="pointcache")
     e.add_argument("--cache", help="point cache file (default: next to the output file)")
     e.add_argument("--output", required=True, help="blend file to write")
+
+    c = sub.add_parser("cage", help="cage deformation, baked")
+    c.add_argument("--input", help="blend file to open first (default: the one already open)")
+    c.add_argument("--object", required=True, help="mesh object to deform")
+    c.add_argument("--cage", required=True, help="closed cage mesh object")
+    c.add_argument("--method", choices=("mvc", "green", "logexp"), default="mvc")
+    c.add_argument("--frames", type=_frame_range, required=True, help="frames START:END")
+    c.add_argument("--bake", choices=("pointcache", "none"), default="pointcache")
+    c.add_argument("--cache", help="point cache file (default: next to the output file)")
+    c.add_argument("--output", required=True, help="blend file to write")
     return parser
 
 
@@ -237,6 +247,45 @@ def _run_edit(args):
     return 0
 
 
+def _run_cage(args):
+    import os
+
+    obj = bpy.data.objects.get(args.object)
+    if obj is None:
+        return _fail(f"no object named {args.object!r}")
+    cage = bpy.data.objects.get(args.cage)
+    if cage is None:
+        return _fail(f"no cage object named {args.cage!r}")
+    if obj.type != "MESH":
+        return _fail(f"{args.object!r} is a {obj.type.lower()}, not a mesh")
+    s = obj.logexp_cage
+    s.cage = cage if cage.type == "MESH" and cage != obj else None
+    if s.cage is None:
+        return _fail(f"{args.cage!r} cannot be the cage: it must be a separate mesh object")
+    s.method = args.method.upper()
+    view_layer = bpy.context.view_layer
+    if obj.name in view_layer.objects:
+        view_layer.objects.active = obj
+    override = {"active_object": obj, "object": obj, "selected_objects": [obj]}
+    scene = bpy.context.scene
+    current = scene.frame_current
+    try:
+        scene.frame_set(args.frames[0])  # bind to the cage as the shot starts
+        _call(bpy.ops.logexp.cage_bind, override)
+        scene.frame_set(current)
+        s.frame_start, s.frame_end = args.frames
+        output = os.path.abspath(args.output)
+        bpy.ops.wm.save_as_mainfile(filepath=output)
+        if args.bake == "pointcache":
+            s.cache_path = args.cache or "//" + bpy.path.clean_name(f"{obj.name}_cage") + ".pc2"
+            _call(bpy.ops.logexp.cage_bake, override)
+    except RuntimeError as err:
+        return _fail(str(err).removeprefix("Error: ").strip())
+    bpy.ops.wm.save_mainfile()
+    print(f"logexp: wrote {output}")
+    return 0
+
+
 def _animated(obj, data_path):
     ad = obj.animation_data
     if ad is None or ad.action is None:
@@ -266,6 +315,8 @@ def main(argv):
         return _run_morph(args)
     if args.subcommand == "edit":
         return _run_edit(args)
+    if args.subcommand == "cage":
+        return _run_cage(args)
     return _fail(f"unknown subcommand {args.subcommand!r}")
 
 

@@ -2,7 +2,7 @@
 
 import bpy
 
-from ..operators import bridge, edit_live, morph_live
+from ..operators import bridge, cage_live, edit_live, morph_live
 from ..operators.inbetween import selected_targets
 
 
@@ -204,6 +204,48 @@ class LOGEXP_PT_edit(bpy.types.Panel):
         box.operator("logexp.edit_bake", icon="FILE_CACHE")
 
 
+class LOGEXP_PT_cage(bpy.types.Panel):
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "LogExp"
+    bl_label = "Cage"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        s = obj.logexp_cage
+        col = layout.column()
+        col.use_property_split = True
+        col.prop(s, "cage")
+        col.prop(s, "method")
+        if s.method == "LOGEXP":
+            for name in ("rotation", "scale", "stretch"):
+                row = col.row(align=True)
+                row.prop(s, f"{name}_strength")
+                if s.cage is not None:
+                    row.prop_search(s, f"{name}_group", s.cage, "vertex_groups", text="")
+        row = layout.row(align=True)
+        row.operator("logexp.cage_bind", text="Re-bind" if s.bound else "Bind", icon="LINKED")
+        row.operator("logexp.cage_unbind", text="Unbind", icon="UNLINKED")
+        layout.operator("logexp.cage_apply", icon="SHAPEKEY_DATA")
+        message = cage_live.status(obj)
+        if message:
+            layout.label(text=message, icon="ERROR")
+        for note in cage_live.notes(obj):
+            layout.label(text=note, icon="INFO")
+        box = layout.box()
+        row = box.row(align=True)
+        row.prop(s, "frame_start")
+        row.prop(s, "frame_end")
+        box.prop(s, "cache_path")
+        box.operator("logexp.cage_bake", icon="FILE_CACHE")
+
+
 classes = (LOGEXP_OT_inbetween_range_from_keys, LOGEXP_PT_inbetween,
            LOGEXP_UL_morph_constraints, LOGEXP_UL_blend_keys, LOGEXP_PT_morph,
-           LOGEXP_UL_edit_handles, LOGEXP_PT_edit)
+           LOGEXP_UL_edit_handles, LOGEXP_PT_edit, LOGEXP_PT_cage)

@@ -4,7 +4,7 @@ import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
                        FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 
-from ..operators import edit_live, morph_live
+from ..operators import cage_live, edit_live, morph_live
 from ..operators.inbetween import METHOD_ITEMS, TIMING_ITEMS
 
 
@@ -121,8 +121,53 @@ class LOGEXP_PG_edit(bpy.types.PropertyGroup):
     bind_matrix: FloatVectorProperty(size=16, options={"HIDDEN"})
 
 
+def _cage_poll(self, obj):
+    return obj.type == "MESH" and obj != self.id_data
+
+
+def _strength(name, what):
+    return FloatProperty(name=name, default=1.0, min=0.0, soft_max=2.0,
+                         update=cage_live.on_setting_changed,
+                         description=f"How much of the cage's {what} reaches the mesh (1: all, "
+                         "0: none); inside the vertex group below when one is set")
+
+
+def _region(what):
+    return StringProperty(name="Region", update=cage_live.on_setting_changed,
+                          description=f"Cage vertex group where the {what} strength applies "
+                          "(weighted); empty applies it everywhere")
+
+
+class LOGEXP_PG_cage(bpy.types.PropertyGroup):
+    cage: PointerProperty(name="Cage", type=bpy.types.Object, poll=_cage_poll,
+                          description="Closed low-poly mesh around the deformed mesh")
+    method: EnumProperty(name="Method", default="MVC", items=[
+        ("MVC", "Mean Value", "Mean value coordinates: affine changes of the cage move the "
+         "mesh exactly"),
+        ("GREEN", "Green", "Green coordinates: shape-preserving (quasi-conformal)"),
+        ("LOGEXP", "Log-Exp", "Blend the cage faces' maps in the Lie algebra, with control of "
+         "rotation, scale and stretch"),
+    ])
+    rotation_strength: _strength("Rotation", "rotation")
+    scale_strength: _strength("Scale", "uniform scale")
+    stretch_strength: _strength("Stretch", "stretch (non-uniform scale)")
+    rotation_group: _region("rotation")
+    scale_group: _region("scale")
+    stretch_group: _region("stretch")
+    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
+    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
+    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="//cage.pc2",
+                               options={"PATH_SUPPORTS_BLEND_RELATIVE"},
+                               description="Point cache (.pc2) written by Bake Point Cache")
+    bound: BoolProperty(default=False)
+    result_key: StringProperty(default="")
+    signature: StringProperty(default="")
+    created_basis: BoolProperty(default=False)
+
+
 classes = (LOGEXP_PG_inbetween, LOGEXP_PG_settings, LOGEXP_PG_morph_constraint,
-           LOGEXP_PG_blend_key, LOGEXP_PG_morph, LOGEXP_PG_edit_handle, LOGEXP_PG_edit)
+           LOGEXP_PG_blend_key, LOGEXP_PG_morph, LOGEXP_PG_edit_handle, LOGEXP_PG_edit,
+           LOGEXP_PG_cage)
 
 
 def register():
@@ -131,9 +176,11 @@ def register():
     bpy.types.Scene.logexp = PointerProperty(type=LOGEXP_PG_settings)
     bpy.types.Object.logexp_morph = PointerProperty(type=LOGEXP_PG_morph)
     bpy.types.Object.logexp_edit = PointerProperty(type=LOGEXP_PG_edit)
+    bpy.types.Object.logexp_cage = PointerProperty(type=LOGEXP_PG_cage)
 
 
 def unregister():
+    del bpy.types.Object.logexp_cage
     del bpy.types.Object.logexp_edit
     del bpy.types.Object.logexp_morph
     del bpy.types.Scene.logexp

@@ -376,3 +376,39 @@ result = out
     assert "press Bind again" in out["topology"]["status"]
     assert out["linked"]["ret"] == ["CANCELLED"]
     assert "linked from a library" in out["linked"]["msg"]
+
+
+def test_path_constraint_follows_a_curve_object(blender):
+    """A vertex group constrained to a poly curve that runs from its source to its target
+    position follows the curve (by arc length) at every factor."""
+    code = SETUP + """
+obj, X, B = make_bar()
+tip = int(np.argmax(X[:, 2]))
+vg = obj.vertex_groups.new(name="Tip"); vg.add([tip], 1.0, "REPLACE")
+start, end = X[tip], B[tip]
+mid = 0.5 * (start + end) + np.array([0.0, 1.5, 0.0])  # a detour off the chord
+curve_data = bpy.data.curves.new("Path", "CURVE")
+curve_data.dimensions = "3D"
+spline = curve_data.splines.new("POLY")
+spline.points.add(2)
+for p, co in zip(spline.points, (start, mid, end)):
+    p.co = (*co, 1.0)
+path = bpy.data.objects.new("Path", curve_data)
+bpy.context.scene.collection.objects.link(path)
+c = obj.logexp_morph.constraints.add(); c.vertex_group = "Tip"; c.curve = path; c.hard = True
+select_only(obj)
+ret, msg = bind(obj)
+got = {}
+for t in (0.25, 0.5, 0.75):
+    obj.logexp_morph.factor = t
+    got[t] = evaluated(obj)[tip]
+result = {"ret": ret, "msg": msg, "got": got, "polyline": [start, mid, end]}
+"""
+    out = blender.run(code)
+    assert out["ret"] == ["FINISHED"], out["msg"]
+    P = np.array(out["polyline"])
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    s = np.concatenate([[0], np.cumsum(seg)]) / seg.sum()
+    for t, pos in out["got"].items():
+        expected = [np.interp(float(t), s, P[:, d]) for d in range(3)]
+        np.testing.assert_allclose(pos, expected, atol=1e-5)
