@@ -2,9 +2,12 @@
 
 The matrices of this product (cotangent Laplacians, with penalties) do not change while a
 deformer is bound, so they are factored once at bind time and every frame costs one
-back-substitution for all right-hand-side columns together. SuperLU with the
-``MMD_AT_PLUS_A`` ordering in symmetric mode measured fastest here on a 100k-vertex mesh
-(28 ms for three columns, against 43 ms for libigl's ``min_quad_with_fixed``).
+back-substitution for all right-hand-side columns together.
+
+Measured here on a 100k-vertex grid, three columns: cholespy's supernodal Cholesky (CHOLMOD)
+8 ms; SuperLU with the ``MMD_AT_PLUS_A`` ordering in symmetric mode 28 ms; libigl's
+``min_quad_with_fixed`` 43 ms; qdldl 90 ms. Cholesky is used when cholespy is installed (the
+extension bundles it), SuperLU otherwise.
 """
 
 import numpy as np
@@ -23,9 +26,10 @@ class DirichletSolver:
         ``solve`` takes their values
     grounded : (j,) int, optional; vertices whose row carries a penalty on the diagonal
         (soft constraints), which makes their part definite without a fixed vertex
+    backend : "auto" (Cholesky when cholespy is available), "cholesky" or "superlu"
     """
 
-    def __init__(self, L, fixed, grounded=None):
+    def __init__(self, L, fixed, grounded=None, backend="auto"):
         L = sp.csc_matrix(L, dtype=np.float64)
         n = L.shape[0]
         if L.shape != (n, n):
@@ -54,14 +58,15 @@ class DirichletSolver:
         L_free = L[self.free]
         self._A_ff = L_free[:, self.free].tocsc()
         self._A_fk = L_free[:, fixed].tocsr()
-        self._lu = None
+        if backend not in BACKENDS:
+            raise ValueError(f"backend: expected one of {BACKENDS}, got {backend!r}")
+        if backend == "auto":
+            backend = "cholesky" if _cholespy() is not None else "superlu"
+        self.backend = backend
+        self._factor = None
         if self.free.size:
-            try:
-                self._lu = spla.splu(self._A_ff, permc_spec="MMD_AT_PLUS_A",
-                                     options={"SymmetricMode": True})
-            except RuntimeError as err:  # exactly singular, e.g. a zero row
-                raise ValueError(f"the system is singular ({err}): check for degenerate "
-                                 "faces or vertices without faces") from None
+            self._factor = (_Cholesky(self._A_ff) if backend == "cholesky"
+                            else _SuperLU(self._A_ff))
 
     def solve(self, rhs, fixed_values):
         """Solution ``x (n, d)`` for right-hand side ``rhs (n, d)`` and ``fixed_values (k, d)``."""
@@ -72,9 +77,56 @@ class DirichletSolver:
                                                                     rhs.shape[1])
         x = np.empty((self.n, rhs.shape[1]))
         x[self.fixed] = known
-        if self._lu is not None:
+        if self._factor is not None:
             b = rhs[self.free]
             if len(self.fixed):
                 b = b - self._A_fk @ known
-            x[self.free] = self._lu.solve(np.asfortranarray(b))
+            x[self.free] = self._factor.solve(b)
         return x[:, 0] if squeeze else x
+
+
+BACKENDS = ("auto", "cholesky", "superlu")
+
+
+def _cholespy():
+    try:
+        import cholespy
+    except ImportError:
+        return None
+    return cholespy
+
+
+class _Cholesky:
+    """Supernodal Cholesky of an SPD matrix (cholespy, CHOLMOD inside)."""
+
+    def __init__(self, A):
+        cholespy = _cholespy()
+        if cholespy is None:
+            raise ValueError("backend 'cholesky' needs the cholespy package")
+        coo = sp.coo_matrix(A)
+        try:
+            self._solver = cholespy.CholeskySolverD(
+                A.shape[0], coo.row.astype(np.int32), coo.col.astype(np.int32),
+                coo.data.astype(np.float64), cholespy.MatrixType.COO)
+        except (RuntimeError, ValueError) as err:
+            raise ValueError(f"the system is not positive definite ({err}): check for "
+                             "degenerate faces or vertices without faces") from None
+
+    def solve(self, b):
+        b = np.ascontiguousarray(b, dtype=np.float64)
+        x = np.empty_like(b)
+        self._solver.solve(b, x)
+        return x
+
+
+class _SuperLU:
+    def __init__(self, A):
+        try:
+            self._lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A",
+                                 options={"SymmetricMode": True})
+        except RuntimeError as err:  # exactly singular, e.g. a zero row
+            raise ValueError(f"the system is singular ({err}): check for degenerate "
+                             "faces or vertices without faces") from None
+
+    def solve(self, b):
+        return self._lu.solve(np.asfortranarray(b))

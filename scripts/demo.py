@@ -741,7 +741,8 @@ def main(argv=None):
     parser.add_argument("--output", default=os.path.join(REPO_ROOT, "out", "demo"),
                         help="folder to write into (default: <repo>/out/demo)")
     parser.add_argument("--only", action="append", default=[],
-                        help="build only the scenes whose picture name contains this")
+                        help="build only the scenes whose picture name contains this "
+                        "(e.g. --only morph for the shape-key morphs)")
     parser.add_argument("--skip-figures", action="store_true", help="no core figures")
     parser.add_argument("--skip-check", action="store_true",
                         help="do not reopen the .blend without the extension")
@@ -815,6 +816,10 @@ def _run(args, addon, out_dir):
         with open(summary_path, "w") as fh:
             json.dump(summaries, fh, indent=2)
         written.append(summary_path)
+
+    import demo_morph  # shape-key morphs: their own scenes, .blend and morph_figures.json
+
+    written += demo_morph.run(out_dir, only=args.only, check=not args.skip_check, core=core)
 
     if not args.skip_figures:
         fig = core_figures(core)

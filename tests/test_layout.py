@@ -141,9 +141,9 @@ def test_manifest_wheels(manifest):
     if os.path.isdir(os.path.join(ROOT, "wheels")):
         missing = [w for w in wheels if not os.path.isfile(os.path.join(ROOT, w))]
         assert not missing, "listed but not in ./wheels/: {}".format(missing)
-    # Each supported Python (4.5 LTS: 3.11, 5.1+: 3.13) gets scipy and libigl.
+    # Each supported Python (4.5 LTS: 3.11, 5.1+: 3.13) gets scipy, libigl and cholespy.
     for py, accepted in (("3.11", {"cp311-cp311"}), ("3.13", {"cp313-cp313", "cp312-abi3"})):
-        for dist in ("scipy", "libigl"):
+        for dist in ("scipy", "libigl", "cholespy"):
             assert any(os.path.basename(w).startswith(dist + "-")
                        and "-".join(os.path.basename(w).split("-")[-3:-1]) in accepted
                        for w in wheels), "no {} wheel for Python {}".format(dist, py)

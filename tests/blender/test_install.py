@@ -50,8 +50,8 @@ def test_zip_contents(extension_zip):
 
 
 def test_wheels_cover_this_python():
-    assert set(expected_wheels()) == {"scipy", "libigl"}, (
-        "the manifest has no scipy and libigl wheel for Python " + PY)
+    assert set(expected_wheels()) == {"scipy", "libigl", "cholespy"}, (
+        "the manifest has no scipy, libigl and cholespy wheel for Python " + PY)
 
 
 def test_installed_files(blender):
@@ -60,7 +60,7 @@ def test_installed_files(blender):
     site = blender.site_packages(PY)
     assert os.path.isdir(site), "Blender did not install the wheels into " + site
     installed = set(os.listdir(site))
-    for module in ("scipy", "igl"):
+    for module in ("scipy", "igl", "cholespy"):
         assert module in installed, "{} missing from {} ({})".format(module, site, sorted(installed))
     for dist, version in expected_wheels().items():
         info = "{}-{}.dist-info".format(dist, version)
@@ -105,6 +105,9 @@ def test_bundled_wheels_import_in_blender(blender):
             "scipy": [scipy.__version__, scipy.__file__],
             "igl": igl.__file__,
             "libigl_version": __import__("importlib.metadata").metadata.version("libigl"),
+            "cholespy": __import__("cholespy").__file__,
+            "backend": __import__(ADDON_MODULE + ".core.solve", fromlist=["solve"])
+                .DirichletSolver(-lap, [0]).backend,
             "row_sums": np.abs(np.asarray(lap.sum(axis=1))).max(),
             "site": [p for p in __import__("sys").path if "extensions" in p],
         }
@@ -116,6 +119,8 @@ def test_bundled_wheels_import_in_blender(blender):
     # The venv has scipy and libigl too; Blender puts the extension's site-packages first.
     assert os.path.realpath(result["scipy"][1]).startswith(site + os.sep), result
     assert os.path.realpath(result["igl"]).startswith(site + os.sep), result
+    assert os.path.realpath(result["cholespy"]).startswith(site + os.sep), result
+    assert result["backend"] == "cholesky"  # the bundled solver is the one in use
     assert result["row_sums"] < 1e-9
 
 

@@ -1,0 +1,63 @@
+"""core.solve.DirichletSolver: both factorisations agree, fixed values keep their order,
+unanchored parts are refused, penalised (soft) parts are accepted."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from core import mesh, solve
+
+SOLVE_TOL = 1e-9  # both factorisations are direct; residuals measured ~1e-13 on this grid
+
+
+def grid(n=12):
+    x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    V = np.c_[x.ravel(), y.ravel(), 0.1 * np.sin(3 * x.ravel())]
+    F = []
+    for j in range(n - 1):
+        for i in range(n - 1):
+            a = j * n + i
+            F += [[a, a + 1, a + n + 1], [a, a + n + 1, a + n]]
+    return V, np.array(F)
+
+
+@pytest.mark.parametrize("backend", ["cholesky", "superlu"])
+def test_reproduces_a_harmonic_field_and_keeps_fixed_order(backend):
+    V, F = grid()
+    L = mesh.cotangent_laplacian(V, F)
+    fixed = np.array([143, 0, 11, 132])  # deliberately unsorted
+    values = V[fixed] * [2.0, -1.0, 0.5]
+    s = solve.DirichletSolver(L, fixed, backend=backend)
+    assert s.backend == backend
+    # Linear functions of the flat coordinates are harmonic on the flat part of the Laplacian;
+    # instead check the defining equations: fixed rows hold, free rows satisfy L x = b.
+    rhs = np.random.default_rng(0).normal(size=(len(V), 3))
+    x = s.solve(rhs, values)
+    np.testing.assert_allclose(x[fixed], values, atol=0)
+    free = np.setdiff1d(np.arange(len(V)), fixed)
+    np.testing.assert_allclose((L @ x)[free], rhs[free], atol=SOLVE_TOL)
+
+
+def test_backends_agree():
+    V, F = grid()
+    L = mesh.cotangent_laplacian(V, F)
+    rhs = np.random.default_rng(1).normal(size=(len(V), 3))
+    a = solve.DirichletSolver(L, [5, 77], backend="cholesky").solve(rhs, np.ones((2, 3)))
+    b = solve.DirichletSolver(L, [5, 77], backend="superlu").solve(rhs, np.ones((2, 3)))
+    np.testing.assert_allclose(a, b, atol=SOLVE_TOL)
+
+
+def test_unanchored_part_is_refused_and_a_penalised_part_accepted():
+    V, F = grid(5)
+    two = np.vstack([V, V + [3.0, 0, 0]])
+    F2 = np.vstack([F, F + len(V)])
+    L = mesh.cotangent_laplacian(two, F2)
+    with pytest.raises(ValueError, match="no fixed vertex"):
+        solve.DirichletSolver(L, [0])
+    penalised = (L + sp.diags(np.r_[np.zeros(len(V)), 1e-3 * np.ones(len(V))])).tocsc()
+    s = solve.DirichletSolver(penalised, [0], grounded=np.arange(len(V), 2 * len(V)))
+    assert np.isfinite(s.solve(np.zeros((2 * len(V), 3)), np.zeros((1, 3)))).all()
+    with pytest.raises(ValueError, match="listed twice"):
+        solve.DirichletSolver(L, [0, 0, len(V)])
+    with pytest.raises(ValueError, match="backend"):
+        solve.DirichletSolver(L, [0, len(V)], backend="magic")
