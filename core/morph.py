@@ -17,8 +17,15 @@ Translation is not in the energy: each connected component is placed so that its
 area-weighted barycenter moves on ``(1 - t) c_source + t c_target`` (or a given curve), unless
 path constraints pin it. Vertices in no usable face move linearly.
 
+Rotations are split per face as ``R_f = R_a(phi_f) Q_f``, a turn about the component's main
+axis and a small remainder (see ``consistent_twists``), and interpolated as
+``R_a(t phi_f) exp(t log Q_f)``. Where faces turn about one axis this is exactly
+``exp(t X_f)``; where they also tilt (a twisted bar), it keeps whole turns that no branch of
+``log R_f`` can express.
+
 N-way blending (``prepare_blend``) uses the same machinery with the parameters of several
-keys relative to the basis: ``A_f = exp(sum_k w_k X_fk) exp(sum_k w_k Y_fk)``.
+keys relative to the basis: each key's turn ``R_ak(w_k phi_fk)`` in key order, then
+``exp(sum_k w_k log Q_fk) exp(sum_k w_k Y_fk)``.
 """
 
 from dataclasses import dataclass
@@ -64,8 +71,117 @@ class PathConstraint:
 
 # ----------------------------------------------------------------- rotation consistency
 
+def _face_tree(R, adjacency, theta):
+    """Spanning trees of the face graph that follow the smallest rotation jumps.
+
+    Returns ``count, labels (m,), parent (m,) (-1 at roots), levels``: a list of face-index
+    arrays, each level's parents in earlier levels, so branches can be propagated level by
+    level with vectorised steps (the tree depth, not the face count, is the loop length).
+    """
+    m = len(R)
+    i, j = adjacency[:, 0], adjacency[:, 1]
+    jump = np.linalg.norm(so3.log(np.swapaxes(R[i], -1, -2) @ R[j]), axis=-1)
+    # Strictly positive weights: the tree then orders every parent before its child.
+    graph = sp.coo_matrix((jump + 1e-9, (i, j)), shape=(m, m)).tocsr()
+    count, labels = csgraph.connected_components(graph, directed=False)
+    # Root of each component: its least rotated face, the natural reference.
+    order = np.lexsort((theta, labels))
+    first = np.searchsorted(labels[order], np.arange(count))
+    roots = order[first]
+    dist, pred, _ = csgraph.dijkstra(graph, directed=False, indices=roots,
+                                     return_predecessors=True, min_only=True)
+    # Hop depth of every face, parents first (sorted by path length).
+    by_dist = np.argsort(dist, kind="stable")
+    pred_list = pred.tolist()
+    depth_list = [0] * m
+    for f in by_dist.tolist():
+        p = pred_list[f]
+        if p >= 0:
+            depth_list[f] = depth_list[p] + 1
+    depth = np.asarray(depth_list)
+    level_order = np.argsort(depth, kind="stable")
+    bounds = np.searchsorted(depth[level_order], np.arange(0, depth.max() + 2))
+    levels = [level_order[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]  # [0]: roots
+    return count, labels, pred, levels
+
+
+def _dominant_axes(labels, count, weights, axis):
+    """Per component, the top eigenvector of ``sum w_f u_f u_f^T`` (sign-free), (c, 3)."""
+    scatter = np.zeros((count, 3, 3))
+    for a in range(3):
+        for b in range(3):
+            scatter[:, a, b] = np.bincount(labels, weights=weights * axis[:, a] * axis[:, b],
+                                           minlength=count)
+    _, vecs = np.linalg.eigh(scatter)
+    dominant = vecs[:, :, -1].copy()
+    dominant[np.all(scatter == 0, axis=(1, 2))] = (0.0, 0.0, 1.0)
+    return dominant
+
+
+def _least_turns(labels, count, areas, angle, turns):
+    """Whole turns per face: the k minimising sum a_f |angle_f + 2 pi k| per component, plus
+    the user's ``turns``."""
+    span = int(np.ceil(np.abs(angle).max() / TWO_PI)) + 1 if len(angle) else 1
+    ks = np.arange(-span, span + 1)
+    per_component = np.zeros((len(ks), count))
+    for row, k in enumerate(ks):
+        per_component[row] = np.bincount(labels, weights=areas * np.abs(angle + TWO_PI * k),
+                                         minlength=count)
+    best = ks[np.argmin(per_component, axis=0)]
+    extra = np.broadcast_to(np.asarray(turns, dtype=np.int64), (count,))
+    return (best + extra)[labels].astype(np.float64)
+
+
+def consistent_twists(R, adjacency, areas, turns=0):
+    """Face rotations as a turn about their component's main axis and a small remainder.
+
+    ``R_f = R_a(phi_f) Q_f``: ``a`` is the component's dominant rotation axis, ``phi_f`` the
+    face's turn about it (the swing-twist split), unwrapped over the face graph so neighbours
+    agree (Baxter et al.'s 2D angle unwrapping, about ``a``), shifted to the least total turn
+    plus the user's ``turns``; ``psi_f`` the rotation vector of the remainder, on the branch
+    nearest its neighbour's. When all faces turn about one axis, ``Q_f = I`` and
+    ``R_a(t phi_f)`` is ``exp(t X_f)``. When faces also tilt (a twisted bar's sides become
+    helicoids), no branch of ``log R_f`` lies near "a whole turn about the axis plus a tilt";
+    this split keeps both, so twists past a full turn do not fold.
+
+    Returns
+    -------
+    phi : (m,) turn angles about the axes
+    psi : (m, 3) remainder rotation vectors
+    axes : (m, 3) each face's component axis
+    labels : (m,) component of each face
+    """
+    from . import quaternion
+
+    m = len(R)
+    if m == 0:
+        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    omega = so3.log(R)
+    theta = np.linalg.norm(omega, axis=-1)
+    count, labels, pred, levels = _face_tree(R, adjacency, theta)
+    unit = omega / np.where(theta > 1e-12, theta, 1.0)[:, None]
+    dominant = _dominant_axes(labels, count, areas * theta * theta, unit)
+    axes = dominant[labels]
+    q = quaternion.from_matrix(R)
+    phi = 2.0 * np.arctan2(np.sum(q[:, 1:] * axes, axis=1), q[:, 0])
+    psi = so3.log(np.swapaxes(so3.exp(phi[:, None] * axes), -1, -2) @ R)
+    for faces in levels[1:]:
+        parent = pred[faces]
+        phi[faces] += TWO_PI * np.round((phi[parent] - phi[faces]) / TWO_PI)
+        psi[faces] = so3.nearest_branch(psi[faces], psi[parent])
+    # Orient each axis so its component turns positively about it: extra turns then add to
+    # the turn the shapes show.
+    heading = np.bincount(labels, weights=areas * phi, minlength=count)
+    flip = np.where(heading < 0, -1.0, 1.0)[labels]
+    phi *= flip
+    axes = axes * flip[:, None]
+    phi += TWO_PI * _least_turns(labels, count, areas, phi, turns)
+    return phi, psi, axes, labels
+
+
 def consistent_rotations(omega, R, adjacency, areas, turns=0):
-    """Rotation vectors on branches that agree between neighbouring faces.
+    """Rotation vectors on branches that agree between neighbouring faces (used by the N-way
+    blend, whose keys have no common axis; the two-key morph uses ``consistent_twists``).
 
     Parameters
     ----------
@@ -85,32 +201,9 @@ def consistent_rotations(omega, R, adjacency, areas, turns=0):
     out = np.array(omega, dtype=np.float64, copy=True)
     if m == 0:
         return out, np.zeros(0, dtype=np.int64)
-    i, j = adjacency[:, 0], adjacency[:, 1]
-    jump = np.linalg.norm(so3.log(np.swapaxes(R[i], -1, -2) @ R[j]), axis=-1)
-    # Strictly positive weights: the tree then orders every parent before its child.
-    graph = sp.coo_matrix((jump + 1e-9, (i, j)), shape=(m, m)).tocsr()
-    count, labels = csgraph.connected_components(graph, directed=False)
-    # Root of each component: its least rotated face, the natural reference.
     theta = np.linalg.norm(omega, axis=-1)
-    order = np.lexsort((theta, labels))
-    first = np.searchsorted(labels[order], np.arange(count))
-    roots = order[first]
-    dist, pred, _ = csgraph.dijkstra(graph, directed=False, indices=roots,
-                                     return_predecessors=True, min_only=True)
-    # Hop depth of every face in the tree, parents first (sorted by path length).
-    by_dist = np.argsort(dist, kind="stable")
-    depth = np.zeros(m, dtype=np.int64)
-    pred_list = pred.tolist()
-    depth_list = depth.tolist()
-    for f in by_dist.tolist():
-        p = pred_list[f]
-        if p >= 0:
-            depth_list[f] = depth_list[p] + 1
-    depth = np.asarray(depth_list)
-    level_order = np.argsort(depth, kind="stable")
-    bounds = np.searchsorted(depth[level_order], np.arange(1, depth.max() + 2))
-    for lo, hi in zip(bounds[:-1], bounds[1:]):
-        faces = level_order[lo:hi]
+    count, labels, pred, levels = _face_tree(R, adjacency, theta)
+    for faces in levels[1:]:
         out[faces] = so3.nearest_branch(out[faces], out[pred[faces]])
 
     # Least total rotation. Whole turns are added along one oriented axis per face: the face
@@ -120,14 +213,7 @@ def consistent_rotations(omega, R, adjacency, areas, turns=0):
     theta = np.linalg.norm(out, axis=-1)
     has_axis = theta > 1e-12
     axis = out / np.where(has_axis, theta, 1.0)[:, None]
-    scatter = np.zeros((count, 3, 3))
-    for a in range(3):
-        for b in range(3):
-            scatter[:, a, b] = np.bincount(labels, weights=areas * axis[:, a] * axis[:, b],
-                                           minlength=count)
-    _, vecs = np.linalg.eigh(scatter)
-    dominant = vecs[:, :, -1]
-    dominant[np.all(scatter == 0, axis=(1, 2))] = (0.0, 0.0, 1.0)
+    dominant = _dominant_axes(labels, count, areas, axis)
     sign = np.where(np.sum(axis * dominant[labels], axis=-1) < 0, -1.0, 1.0)
     signed = sign * theta
     heading = np.bincount(labels, weights=areas * signed, minlength=count)
@@ -136,17 +222,31 @@ def consistent_rotations(omega, R, adjacency, areas, turns=0):
     sign *= flip[labels]
     signed *= flip[labels]
     oriented = np.where(has_axis[:, None], sign[:, None] * axis, dominant[labels])
-    span = int(np.ceil(np.abs(signed).max() / TWO_PI)) + 1
-    ks = np.arange(-span, span + 1)
-    per_component = np.zeros((len(ks), count))
-    for row, k in enumerate(ks):
-        per_component[row] = np.bincount(labels, weights=areas * np.abs(signed + TWO_PI * k),
-                                         minlength=count)
-    best = ks[np.argmin(per_component, axis=0)]
-    extra = np.broadcast_to(np.asarray(turns, dtype=np.int64), (count,))
-    shift = (best + extra)[labels].astype(np.float64)
+    shift = _least_turns(labels, count, areas, signed, turns)
     out = (signed + TWO_PI * shift)[:, None] * oriented
     return out, labels
+
+
+def face_twist_parameters(source, target, faces, rotation_consistency=True, turns=0):
+    """Per-face turn, remainder and stretch of the maps source -> target (two-key morph).
+
+    Returns ``phi (m,)``, ``psi (m, 3)``, ``axes (m, 3)``, ``Y (m, 3, 3)``, ``labels (m,)``
+    with ``A_f = R_axes(phi) exp(hat psi) exp(Y)``. Without rotation consistency the
+    principal rotation vector is the turn (``psi = 0``): the variant shown to fold.
+    """
+    A = mesh.affine_maps(source, target, faces)
+    R, S = polar.decompose(A)
+    if rotation_consistency:
+        phi, psi, axes, labels = consistent_twists(
+            R, mesh.face_adjacency(faces), mesh.face_areas(source, faces), turns)
+    else:
+        omega = so3.log(R)
+        phi = np.linalg.norm(omega, axis=-1)
+        axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
+                        [0.0, 0.0, 1.0])
+        psi = np.zeros_like(omega)
+        labels = np.zeros(len(faces), dtype=np.int64)
+    return phi, psi, axes, sym.log(S), labels
 
 
 def face_parameters(source, target, faces, rotation_consistency=True, turns=0):
@@ -318,9 +418,11 @@ class MorphPlan:
         self._rebuild = _Rebuild(source, faces, keep, area_weighting, anchoring,
                                  path_constraints)
         kept = self._rebuild.field.faces
-        omega, Y, self.face_components = face_parameters(
+        phi, psi, axes, Y, self.face_components = face_twist_parameters(
             source, target, kept, rotation_consistency, turns)
-        self.omega = omega
+        self.turn_angles, self.turn_axes, self.remainders = phi, axes, psi
+        # The per-face rotation vectors, for inspection: exact where the remainder is zero.
+        self.omega = phi[:, None] * axes + psi
         h = self._rebuild.field.corner_gradients  # (2, 3, m): weighted hat gradients
         if interpolation == "linear stretch":
             self._S = sym.exp(Y)
@@ -334,7 +436,11 @@ class MorphPlan:
             self._q = np.ascontiguousarray(np.transpose(Q, (1, 2, 0)))  # [d, i] -> (m,)
             self._beta = np.einsum("mdi,kdm->ikm", Q, h)  # (3 eigen, 2 corners, m)
         self._h = h
-        self._omega_T = np.ascontiguousarray(omega.T)
+        self._phi = phi
+        self._axis_T = np.ascontiguousarray(axes.T)
+        a0, a1, a2 = self._axis_T
+        self._axis_outer = (a0 * a0, a1 * a1, a2 * a2, a0 * a1, a0 * a2, a1 * a2)
+        self._psi_T = np.ascontiguousarray(psi.T)
         self._c0 = self._rebuild.barycenters(source)
         self._c1 = self._rebuild.barycenters(target)
         self._barycenter_paths = barycenter_paths or {}
@@ -362,13 +468,28 @@ class MorphPlan:
         return out
 
     def _face_products_part(self, t, part, out):
-        w = t * self._omega_T[:, part]
-        R = so3.exp_components(w[0], w[1], w[2])
+        # A_f(t) h = R_a(t phi) (Q(t) (S(t) h)), each factor applied per component.
         Sh = self._stretched_gradients(t, part)
+        w = t * self._psi_T[:, part]
+        Q = so3.exp_components(w[0], w[1], w[2])
+        QSh = np.empty_like(Sh)
         for k in range(2):
             s0, s1, s2 = Sh[k, 0], Sh[k, 1], Sh[k, 2]
             for c in range(3):
-                r = R[c]
+                r = Q[c]
+                QSh[k, c] = r[0] * s0 + r[1] * s1 + r[2] * s2
+        angle = t * self._phi[part]
+        cos, sin = np.cos(angle), np.sin(angle)
+        vers = 1.0 - cos
+        a0, a1, a2 = self._axis_T[:, part]
+        xx, yy, zz, xy, xz, yz = (p[part] for p in self._axis_outer)
+        Ra = ((cos + vers * xx, vers * xy - sin * a2, vers * xz + sin * a1),
+              (vers * xy + sin * a2, cos + vers * yy, vers * yz - sin * a0),
+              (vers * xz - sin * a1, vers * yz + sin * a0, cos + vers * zz))
+        for k in range(2):
+            s0, s1, s2 = QSh[k, 0], QSh[k, 1], QSh[k, 2]
+            for c in range(3):
+                r = Ra[c]
                 out[k, c, part] = r[0] * s0 + r[1] * s1 + r[2] * s2
 
     def face_products(self, t):
@@ -378,7 +499,7 @@ class MorphPlan:
         numpy's elementwise arithmetic releases the GIL, so large meshes are split in halves
         computed on two threads (the back-substitution that follows cannot be split so).
         """
-        m = self._omega_T.shape[1]
+        m = len(self._phi)
         out = np.empty((2, 3, m))
         if m < _PARALLEL_FACES:
             self._face_products_part(t, slice(0, m), out)
@@ -393,7 +514,7 @@ class MorphPlan:
     def face_maps(self, t):
         """Per-face maps ``A_f(t)`` at time t, (m, 3, 3) (for inspection; evaluation uses
         ``face_products``)."""
-        R = so3.exp(t * self.omega)
+        R = so3.exp(t * self._phi[:, None] * self.turn_axes) @ so3.exp(t * self.remainders)
         if self.interpolation == "linear stretch":
             return R @ ((1.0 - t) * np.eye(3) + t * self._S)
         Q = np.transpose(self._q, (2, 0, 1))
@@ -472,9 +593,12 @@ class BlendPlan:
         self.excluded_faces = int((~keep).sum())
         self._rebuild = _Rebuild(basis, faces, keep, area_weighting, "barycenter", [])
         kept = self._rebuild.field.faces
-        params = [face_parameters(basis, key, kept, rotation_consistency) for key in keys]
-        self._omega = np.stack([p[0] for p in params])  # (K, m, 3)
-        self._Y = np.stack([p[1] for p in params])  # (K, m, 3, 3)
+        params = [face_twist_parameters(basis, key, kept, rotation_consistency)
+                  for key in keys]
+        self._phi = np.stack([p[0] for p in params])  # (K, m)
+        self._psi = np.stack([p[1] for p in params])  # (K, m, 3)
+        self._axes = np.stack([p[2] for p in params])  # (K, m, 3)
+        self._Y = np.stack([p[3] for p in params])  # (K, m, 3, 3)
         self._c_basis = self._rebuild.barycenters(basis)
         self._c_keys = np.stack([self._rebuild.barycenters(k) for k in keys])
         self.warnings = []
@@ -486,9 +610,15 @@ class BlendPlan:
         if w.ndim != 1:
             raise ValueError(f"weights: expected shape ({len(self.keys)},), got {w.shape}")
         rb = self._rebuild
-        omega = np.tensordot(w, self._omega, axes=1)
+        # Each key's turn about its own axis, in key order, then the blended remainders and
+        # stretches: one-hot weights give each key's map exactly, one key the two-key morph.
+        R = np.broadcast_to(np.eye(3), (self._phi.shape[1], 3, 3))
+        for k in range(len(w)):
+            if w[k] != 0.0:
+                R = R @ so3.exp((w[k] * self._phi[k])[:, None] * self._axes[k])
+        psi = np.tensordot(w, self._psi, axes=1)
         Y = np.tensordot(w, self._Y, axes=1)
-        A = so3.exp(omega) @ sym.exp(Y)
+        A = R @ so3.exp(psi) @ sym.exp(Y)
         rhs = rb.field.divergence(A)
         offsets = self.keys - self.basis[None]
         lerp = self.basis + np.tensordot(w, offsets, axes=1)

@@ -748,3 +748,50 @@ def test_bad_blend_input_raises_value_error():
     expect_value_error(plan.evaluate, ([0.5],), "weights")
     expect_value_error(plan.evaluate, ([[0.5, 0.5]],), "weights")
     expect_value_error(plan.evaluate, ([0.5, np.nan],), "NaN")
+
+
+def _twisted_box(turn_deg, n=48, a=0.4, b=0.16, length=4.0):
+    """A closed 0.8 x 0.32 box bar along x (rings of 12 vertices, fan caps) and the same bar
+    twisted about x by ``turn_deg``; returns V, T, F and the ring vertex indices."""
+    ring = ([(-a + 2 * a * i / 4, -b) for i in range(4)] + [(a, -b + 2 * b * i / 2) for i in range(2)]
+            + [(a - 2 * a * i / 4, b) for i in range(4)] + [(-a, b - 2 * b * i / 2) for i in range(2)])
+    ring = np.array(ring)
+    k = len(ring)
+    V = np.concatenate([np.column_stack([np.full(k, length * i / n), ring]) for i in range(n + 1)])
+    V = np.vstack([V, [[0, 0, 0], [length, 0, 0]]])
+    s0, s1 = len(V) - 2, len(V) - 1
+    F = []
+    for i in range(n):
+        for j in range(k):
+            a0, a1 = i * k + j, i * k + (j + 1) % k
+            b0, b1 = (i + 1) * k + j, (i + 1) * k + (j + 1) % k
+            F += [(a0, a1, b1), (a0, b1, b0)]
+    for j in range(k):
+        F += [(s0, (j + 1) % k, j), (s1, n * k + j, n * k + (j + 1) % k)]
+    th = np.radians(turn_deg) * V[:, 0] / length
+    T = V.copy()
+    T[:, 1] = np.cos(th) * V[:, 1] - np.sin(th) * V[:, 2]
+    T[:, 2] = np.sin(th) * V[:, 1] + np.cos(th) * V[:, 2]
+    return V, T, np.array(F), np.arange((n + 1) * k).reshape(n + 1, k)
+
+
+def _ring_areas(X, rings):
+    P = X[rings] - X[rings].mean(axis=1, keepdims=True)
+    return 0.5 * np.linalg.norm(np.cross(P, np.roll(P, -1, axis=1)).sum(axis=1), axis=1)
+
+
+@pytest.mark.parametrize("turn_deg, keep", [(270, 0.95), (360, 0.93), (720, 0.85)])
+def test_a_3d_bar_twisted_past_full_turns_keeps_its_sections(turn_deg, keep):
+    """A twisted bar's side faces also tilt, so no branch of a face's rotation log is "a
+    whole turn about the axis plus a tilt": per-face exp(t log R) collapses the bar from 360
+    deg. The turn-about-the-axis split keeps every section (measured min area at t = 0.5:
+    0.98, 0.97, 0.88 of rest for 270, 360, 720 deg); the bounds leave a margin."""
+    V, T, F, rings = _twisted_box(turn_deg)
+    rest = _ring_areas(V, rings)
+    plan = morph.prepare_morph(V, T, F)
+    for t in (0.25, 0.5, 0.75):
+        assert (_ring_areas(plan.evaluate(t), rings) / rest).min() >= keep, t
+    if turn_deg >= 360:
+        # The test can fail: principal angles lose the turn and crush the middle.
+        principal = morph.prepare_morph(V, T, F, rotation_consistency=False).evaluate(0.5)
+        assert (_ring_areas(principal, rings) / rest).min() < 0.5
