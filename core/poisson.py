@@ -1,0 +1,662 @@
+"""Poisson mesh editing with handles: handle transforms spread over the surface in the Lie algebra.
+
+Yu et al. 2004, "Mesh editing with Poisson-based gradient field manipulation"; course section 29;
+ALGORITHMS.md section 4. The user fixes an anchor region H_0 and moves handle regions H_h, each by
+an affine map ``x -> A_h x + b_h``:
+
+1. ``bind``: per handle a harmonic (order 1) or biharmonic (order 2) field ``w_h``, 1 on H_h and 0
+   on the other handles and on H_0; a face takes the mean of its corners. The Dirichlet system
+   (cotangent Laplacian, every handle and anchor vertex fixed) is factored once.
+2. ``PoissonPlan.solve``: each handle's linear part is split by the parametrization map into a
+   rotation vector ``omega_h`` (on the branch nearest a reference, so a handle turned past 180 deg
+   keeps turning the same way) and a stretch log ``Y_h``. Face f gets the target map
+   ``L_f = exp(sum_h w_fh hat(omega_h)) exp(sum_h w_fh Y_h)``, and the surface whose gradients
+   best match ``L_f P_f``, with the handles at ``A_h x + b_h`` and the anchor at rest, is one
+   back-substitution. Blending the matrices linearly instead (``blend="linear"``) is kept to show
+   the collapse it causes: half of a half turn, ``(I + R_pi) / 2``, is singular.
+
+The per-frame work is written per component over ``(3, 3, m)`` arrays. The common cases have closed
+forms that reduce to one small dense product: one handle, or handles whose rotation axes are
+parallel, rotate every face about the same axis; stretches that share eigenvectors (one handle,
+uniform scales) are diagonal in one basis. Other combinations take the general per-face path.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import _checks, affine, gradient_field, mesh, polar, so3, solve
+
+BLENDS = ("logexp", "linear")
+ORDERS = (1, 2)
+
+# Two handle rotations count as coaxial (two stretches as sharing eigenvectors) when they differ
+# from that by less than this, relative to their size: the closed forms then differ from the
+# general per-face path by about this much in the face maps, far below what a mesh shows.
+_SHARED_TOL = 1e-12
+# Stretch logs (and rotation vectors) smaller than this are exactly the identity for the blend.
+_ZERO_TOL = 1e-14
+
+# Symmetric 3x3 matrices as six rows (xx, yy, zz, xy, xz, yz); _SYM_INDEX[i][j] picks entry ij.
+_SYM_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+_SYM_INDEX = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
+_DIAGONAL_ROWS = (0, 4, 8)  # entries 00, 11, 22 of a 3x3 matrix flattened row-major
+
+
+class FaceDistortion(NamedTuple):
+    """Per-face measures of the map from the rest face to the deformed face (``face_distortion``).
+
+    angle : (m,) rotation angle in radians, in [0, pi] (the principal angle of the polar rotation)
+    stretch : (m,) Frobenius norm of ``log S``, S the polar stretch: 0 for a rigid motion,
+        ``sqrt(3) log 2`` for a uniform scale by 2; infinite for a face that is flipped or
+        flattened (no real logarithm)
+    log_scale : (m,) ``log(det A) / 3``, the log of the face's uniform scale factor
+    """
+
+    angle: np.ndarray
+    stretch: np.ndarray
+    log_scale: np.ndarray
+
+
+def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", backend="auto"):
+    """Prepare Poisson editing of a mesh with fixed anchor vertices and moving handles.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float array, the rest positions
+    faces : (m, 3) int array
+    anchor : (k0,) int array, vertices that stay at rest (the region H_0); may be empty (or None)
+        only when there are two or more handles
+    handles : list of (k_h,) int arrays, the vertices of each handle region H_h; the regions may
+        not overlap each other or the anchor
+    order : 1 for harmonic weights, 2 for biharmonic weights (a smoother falloff)
+    blend : ``"logexp"`` (blend rotation vectors and stretch logs) or ``"linear"`` (blend the
+        3x3 matrices, a comparison mode that collapses a half turn)
+    backend : factorisation of the Dirichlet system, passed to ``solve.DirichletSolver``
+        (``"auto"``: Cholesky when cholespy is installed, SuperLU otherwise)
+
+    Returns
+    -------
+    PoissonPlan, whose ``solve(transforms)`` returns the edited positions.
+
+    Raises ValueError, in words that say what to change, for a single handle without anchor,
+    empty or overlapping groups and indices out of range. Zero-area faces and islands without an
+    anchor or handle vertex are not errors: they are reported in ``PoissonPlan.warnings`` (the
+    faces are left out, the islands stay at rest).
+    """
+    return PoissonPlan(vertices, faces, anchor, handles, order=order, blend=blend,
+                       backend=backend)
+
+
+def edit(vertices, faces, anchor, handles, transforms, *, order=1, blend="logexp",
+         backend="auto", rotation_reference=None):
+    """One-shot ``bind(...).solve(transforms, rotation_reference)``: the edited (n, 3) positions."""
+    plan = bind(vertices, faces, anchor, handles, order=order, blend=blend, backend=backend)
+    return plan.solve(transforms, rotation_reference=rotation_reference)
+
+
+class PoissonPlan:
+    """A mesh bound for Poisson editing: weights and factorisation, ready for per-frame solves.
+
+    Built by ``bind``. Attributes (read-only by convention):
+
+    rest : (n, 3) rest positions; faces : (m, 3) the faces as given
+    anchor : (k0,) and handles : list of (k_h,) sorted vertex indices
+    order : 1 or 2; blend : ``"logexp"`` or ``"linear"`` (may be changed between solves)
+    weights : (n, h) per-vertex weights, column h is w_h
+    keep : (m,) bool, the faces used (zero-area faces are left out)
+    face_weights : (m', h) per-face weights of the kept faces, the mean of their corners
+    warnings : list of str, what was left out or held at rest and why
+    handle_logs : (h, 3) rotation vectors of the handles used by the last solve (zeros before
+        the first); pass them back as the next frame's ``rotation_reference`` to track turns
+    """
+
+    def __init__(self, vertices, faces, anchor, handles, *, order=1, blend="logexp",
+                 backend="auto"):
+        V, F = mesh.check(vertices, faces)
+        n = len(V)
+        if order not in ORDERS:
+            raise ValueError(f"order: expected 1 (harmonic) or 2 (biharmonic), got {order!r}")
+        self.blend = blend
+        anchor_set, handle_sets = _check_groups(anchor, handles, n)
+
+        self.rest = V
+        self.faces = F
+        self.order = int(order)
+        self.anchor = anchor_set
+        self.handles = handle_sets
+        self.warnings = []
+        h = len(handle_sets)
+
+        field = gradient_field.GradientField(V, F)
+        self.keep = field.keep
+        kept = field.faces
+        if field.excluded:
+            self.warnings.append(
+                f"{field.excluded} zero-area face(s) left out of the solve: they have no "
+                "gradient; their vertices follow the neighbouring faces")
+
+        # Who fixes each vertex: -2 free, -1 held at rest (anchor, unconstrained islands),
+        # h >= 0 moved by handle h.
+        owner = np.full(n, -2, dtype=np.int64)
+        owner[anchor_set] = -1
+        for i, group in enumerate(handle_sets):
+            owner[group] = i
+        at_rest = self._hold_unconstrained_islands(kept, owner)
+
+        fixed = np.flatnonzero(owner != -2)
+        self._solver = solve.DirichletSolver(field.laplacian, fixed, backend=backend)
+        fixed = self._solver.fixed
+        fixed_owner = owner[fixed]
+        self._rest_fixed = V[fixed]
+        self._handle_slots = [np.flatnonzero(fixed_owner == i) for i in range(h)]
+
+        boundary = np.zeros((len(fixed), h))
+        for i, slots in enumerate(self._handle_slots):
+            boundary[slots, i] = 1.0
+        self.weights = self._harmonic_weights(field, kept, boundary, at_rest)
+        # (h, m') so that the per-frame blend is one small dense product per quantity.
+        self._face_weights = np.ascontiguousarray(
+            ((self.weights[kept[:, 0]] + self.weights[kept[:, 1]] + self.weights[kept[:, 2]])
+             / 3.0).T)
+
+        # Right-hand side operator G^T M. GradientField.divergence multiplies the maps by the
+        # tangent projector P_f first; every row of G is a gradient inside its face's plane, so
+        # P_f leaves it unchanged and G^T M (L_f P_f) = G^T M L_f exactly. Skipping the product
+        # saves most of the per-frame right-hand-side cost.
+        if len(kept):
+            G = mesh.gradient(V, kept)
+            self._GtM = (G.T @ sp.diags(np.tile(field.areas, 3))).tocsr()
+        else:
+            self._GtM = sp.csr_matrix((n, 0))
+        self.handle_logs = np.zeros((h, 3))
+
+    # ----------------------------------------------------------------------------------------
+    # bind helpers
+
+    def _hold_unconstrained_islands(self, kept, owner):
+        """Mark every vertex of a part with no anchor or handle vertex as held at rest (owner
+        -1) and report it; returns the (n,) mask of those vertices."""
+        n = len(owner)
+        count, labels = mesh.vertex_components(n, kept)
+        constrained = np.zeros(count, dtype=bool)
+        constrained[labels[owner != -2]] = True
+        free_part = ~constrained[labels]
+        if not free_part.any():
+            return free_part
+        in_face = np.zeros(n, dtype=bool)
+        in_face[kept.ravel()] = True
+        loose = free_part & ~in_face
+        island_vertices = free_part & in_face
+        islands = np.unique(labels[island_vertices]).size
+        if islands:
+            self.warnings.append(
+                f"{islands} island(s) ({int(island_vertices.sum())} vertices) have no anchor or "
+                "handle vertex and stay at rest: add them to the anchor or to a handle group to "
+                "move them")
+        if loose.any():
+            self.warnings.append(
+                f"{int(loose.sum())} vertex(es) belong to no face with area and stay at rest")
+        owner[free_part] = -1
+        return free_part
+
+    def _harmonic_weights(self, field, kept, boundary, at_rest):
+        """(n, h) weights: 1 on the handle's vertices, 0 on the other fixed ones, k-harmonic
+        elsewhere (igl.harmonic, with zero-area faces left out and held islands at 0)."""
+        n, h = field.n, boundary.shape[1]
+        fixed = self._solver.fixed
+        if self.order == 1:
+            # The energy matrix is the cotangent Laplacian: the position system, already factored.
+            return self._solver.solve(np.zeros((n, h)), boundary)
+        import igl
+
+        # Biharmonic (minimise w^T L M^-1 L w, Voronoi mass): libigl's LDLT factors this denser
+        # matrix 2.5x faster than SuperLU here. igl.harmonic needs a constraint in every part
+        # and no face without area, so it gets the constrained parts of the kept faces only.
+        weights = np.zeros((n, h))
+        weights[fixed] = boundary
+        faces = kept[~at_rest[kept[:, 0]]]
+        if len(faces):
+            used = np.unique(faces)
+            local = np.full(n, -1, dtype=np.int64)
+            local[used] = np.arange(len(used))
+            inside = local[fixed] >= 0
+            weights[used] = igl.harmonic(self.rest[used], local[faces], local[fixed[inside]],
+                                         boundary[inside], 2)
+            weights[fixed] = boundary
+        return weights
+
+    # ----------------------------------------------------------------------------------------
+    # public interface
+
+    @property
+    def blend(self):
+        return self._blend
+
+    @blend.setter
+    def blend(self, value):
+        if value not in BLENDS:
+            raise ValueError(f"blend: expected 'logexp' or 'linear', got {value!r}")
+        self._blend = value
+
+    @property
+    def n_handles(self):
+        return len(self.handles)
+
+    @property
+    def backend(self):
+        """The factorisation used for the per-frame solve (``DirichletSolver.backend``)."""
+        return self._solver.backend
+
+    @property
+    def face_weights(self):
+        return self._face_weights.T
+
+    def same_topology(self, n_vertices, faces):
+        """True when a mesh with ``n_vertices`` and ``faces`` is the one bound (same vertex count
+        and identical faces): otherwise the plan no longer applies and must be bound again."""
+        faces = np.asarray(faces)
+        return (int(n_vertices) == len(self.rest) and faces.shape == self.faces.shape
+                and bool(np.array_equal(faces, self.faces)))
+
+    def solve(self, transforms, rotation_reference=None):
+        """Edited positions for one affine map per handle.
+
+        Parameters
+        ----------
+        transforms : (h, 4, 4) float array, the affine map of each handle in mesh space
+            (a control object's current matrix times the inverse of its matrix at bind time)
+        rotation_reference : (h, 3) float array or None. Each handle's rotation vector is taken
+            on the branch ``omega + 2 pi k u`` nearest to its reference (principal when None),
+            so a handle at 270 deg is not read as -90 deg. Pass ``handle_logs`` of the previous
+            frame, or the unwrapped rotation channels of an animation, to keep whole turns.
+
+        Returns
+        -------
+        (n, 3) positions: handle vertices exactly at ``A_h x + b_h``, the anchor and any
+        unconstrained island at rest. Sets ``handle_logs`` to the rotation vectors used.
+        """
+        A, b, omega, maps = self._targets(transforms, rotation_reference)
+        rhs = np.empty((len(self.rest), 3))
+        for c in range(3):
+            # Row c of every face map, laid out as all column 0, then 1, then 2: G's row order.
+            rhs[:, c] = self._GtM @ maps[c].reshape(-1)
+        values = self._rest_fixed.copy()
+        for i, slots in enumerate(self._handle_slots):
+            values[slots] = self._rest_fixed[slots] @ A[i].T + b[i]
+        positions = self._solver.solve(rhs, values)
+        self.handle_logs = omega
+        return positions
+
+    def face_maps(self, transforms, rotation_reference=None):
+        """The (m', 3, 3) target maps ``L_f`` of the kept faces that ``solve`` would use for
+        these transforms (for inspection and tests; does not change ``handle_logs``)."""
+        return np.moveaxis(self._targets(transforms, rotation_reference)[3], -1, 0)
+
+    def _targets(self, transforms, rotation_reference):
+        """``(A (h, 3, 3), b (h, 3), omega (h, 3), maps (3, 3, m'))`` for one set of transforms."""
+        h = self.n_handles
+        M = _checks.batch(transforms, (4, 4), "transforms")
+        if M.shape != (h, 4, 4):
+            raise ValueError(f"transforms: expected shape ({h}, 4, 4), one affine matrix per "
+                             f"handle, got {M.shape}")
+        A, b = affine.from_matrix(M)
+        if self._blend == "logexp":
+            det = np.linalg.det(A)
+            if np.any(det <= 0):
+                i = int(np.flatnonzero(det <= 0)[0])
+                raise ValueError(
+                    f"handles[{i}]: its transform mirrors or flattens space (det = {det[i]:.3g}), "
+                    "which has no logarithm to spread over the mesh: remove the negative or zero "
+                    "scale from its control object")
+            X, Y, _ = affine.psi(A, b)
+            omega = so3.vee(X)
+        else:
+            # Linear blending needs no logarithm; the rotation vectors are still tracked so a
+            # caller can switch modes without losing the turn count.
+            omega = so3.log(polar.decompose(A)[0])
+            Y = None
+        if rotation_reference is not None:
+            ref = _checks.batch(rotation_reference, (3,), "rotation_reference")
+            if ref.shape != (h, 3):
+                raise ValueError(f"rotation_reference: expected shape ({h}, 3), one rotation "
+                                 f"vector per handle, got {ref.shape}")
+            omega = so3.nearest_branch(omega, ref)
+        if self._blend == "logexp":
+            maps = _logexp_maps(self._face_weights, omega, Y)
+        else:
+            maps = _linear_maps(self._face_weights, A)
+        return A, b, omega, maps
+
+    def distortion(self, positions):
+        """``face_distortion(rest, faces, positions)`` for this plan's mesh."""
+        return face_distortion(self.rest, self.faces, positions)
+
+
+def face_distortion(rest_vertices, faces, vertices):
+    """Rotation and stretch of every face's map from the rest mesh to a deformed one.
+
+    Parameters
+    ----------
+    rest_vertices : (n, 3) rest positions
+    faces : (m, 3) triangles
+    vertices : (n, 3) deformed positions
+
+    Returns
+    -------
+    FaceDistortion of (m,) arrays ``angle``, ``stretch`` and ``log_scale``, from the polar
+    decomposition of the fourth-vertex map ``A_f = E_deformed E_rest^-1`` (mesh.affine_maps).
+    Faces with zero area at rest have no map: NaN in all three.
+    """
+    V0, F = mesh.check(rest_vertices, faces)
+    V = _checks.batch(vertices, (3,), "vertices")
+    if V.shape != V0.shape:
+        raise ValueError(f"vertices: expected shape {V0.shape} like the rest positions, "
+                         f"got {V.shape}")
+    m = len(F)
+    angle = np.full(m, np.nan)
+    stretch = np.full(m, np.nan)
+    log_scale = np.full(m, np.nan)
+    keep = ~mesh.degenerate_faces(V0, F)
+    if keep.any():
+        A = mesh.affine_maps(V0, V, F[keep])
+        R, _ = polar.decompose(A)
+        angle[keep] = np.linalg.norm(so3.log(R), axis=-1)
+        sigma = np.linalg.svd(A, compute_uv=False)
+        det = np.linalg.det(A)
+        with np.errstate(divide="ignore"):
+            log_sigma = np.log(sigma)
+            log_scale[keep] = np.log(np.abs(det)) / 3.0
+        norm = np.sqrt(np.sum(log_sigma ** 2, axis=-1))
+        stretch[keep] = np.where(det > 0, norm, np.inf)
+    return FaceDistortion(angle, stretch, log_scale)
+
+
+# --------------------------------------------------------------------------------------------
+# Input checks
+
+
+def _vertex_set(indices, name, n):
+    """Sorted unique int64 vertex indices, or ValueError naming the group and what is wrong."""
+    if indices is None:
+        return np.zeros(0, dtype=np.int64)
+    arr = np.asarray(indices)
+    if arr.dtype == bool:
+        raise ValueError(f"{name}: expected vertex indices, got a boolean mask; pass "
+                         "np.flatnonzero(mask)")
+    if arr.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"{name}: expected a 1-D array of integer vertex indices, got shape "
+                         f"{arr.shape} of {arr.dtype}")
+    arr = np.unique(arr.astype(np.int64))
+    if arr[0] < 0 or arr[-1] >= n:
+        bad = int(arr[0] if arr[0] < 0 else arr[-1])
+        raise ValueError(f"{name}: vertex index {bad} is out of range 0..{n - 1}: the group does "
+                         "not belong to this mesh (was its topology changed?)")
+    return arr
+
+
+def _check_groups(anchor, handles, n):
+    if isinstance(handles, np.ndarray) and handles.dtype != object and handles.ndim == 1:
+        raise ValueError("handles: expected a list of vertex-index arrays, one per handle; wrap "
+                         "a single handle in a list: handles=[indices]")
+    try:
+        handles = list(handles)
+    except TypeError:
+        raise ValueError("handles: expected a list of vertex-index arrays, one per handle") \
+            from None
+    if not handles:
+        raise ValueError("handles: no handle given: pass at least one vertex-index array")
+    anchor_set = _vertex_set(anchor, "anchor", n)
+    handle_sets = [_vertex_set(g, f"handles[{i}]", n) for i, g in enumerate(handles)]
+    for i, group in enumerate(handle_sets):
+        if group.size == 0:
+            raise ValueError(f"handles[{i}] is empty: assign vertices to its group, or remove "
+                             "the handle")
+    if anchor_set.size == 0 and len(handle_sets) == 1:
+        raise ValueError("no anchor and a single handle: the handle would only carry the whole "
+                         "mesh along rigidly; add an anchor group or a second handle")
+    for i, group in enumerate(handle_sets):
+        shared = np.intersect1d(group, anchor_set, assume_unique=True).size
+        if shared:
+            raise ValueError(f"handles[{i}] and the anchor share {shared} vertex(es): a vertex "
+                             "can be held by only one group; remove the overlap from one of them")
+        for j in range(i):
+            shared = np.intersect1d(group, handle_sets[j], assume_unique=True).size
+            if shared:
+                raise ValueError(f"handles[{j}] and handles[{i}] share {shared} vertex(es): a "
+                                 "vertex can follow only one handle; remove the overlap from "
+                                 "one of them")
+    return anchor_set, handle_sets
+
+
+# --------------------------------------------------------------------------------------------
+# Per-face maps, per component: arrays (3, 3, m) or rows (9, m) / (6, m) over faces
+
+
+def _identity_rows(m):
+    rows = np.zeros((9, m))
+    rows[list(_DIAGONAL_ROWS)] = 1.0
+    return rows
+
+
+def _linear_maps(W, A):
+    """``sum_h w_fh A_h + (1 - sum_h w_fh) I``, (3, 3, m)."""
+    h, m = W.shape
+    offsets = (A - np.eye(3)).reshape(h, 9).T  # (9, h)
+    rows = offsets @ W
+    for r in _DIAGONAL_ROWS:
+        rows[r] += 1.0
+    return rows.reshape(3, 3, m)
+
+
+def _logexp_maps(W, omega, Y):
+    """``exp(sum_h w_fh hat(omega_h)) exp(sum_h w_fh Y_h)``, (3, 3, m).
+
+    W : (h, m) face weights; omega : (h, 3) rotation vectors; Y : (h, 3, 3) stretch logs.
+    Both factors come as ``None`` (identity), a few scalar fields times fixed matrices
+    (``"fields"``: one rotation axis, or stretches with shared eigenvectors), or per-face
+    entries; a product of two field forms is again one (9, 9) x (9, m) dense product.
+    """
+    m = W.shape[1]
+    rotation = _blended_rotations(W, omega)
+    stretch = _blended_stretches(W, Y)
+    if rotation is None:
+        if stretch is None:
+            return _identity_rows(m).reshape(3, 3, m)
+        kind, value = stretch[0], stretch[1:]
+        if kind == "scale":
+            return (_identity_rows(m) * value[0]).reshape(3, 3, m)
+        if kind == "fields":
+            return (value[0] @ value[1]).reshape(3, 3, m)
+        return _sym_rows_to_full(value[0]).reshape(3, 3, m)
+
+    if rotation[0] == "fields":
+        basis, fields = rotation[1:]
+        if stretch is None:
+            return (basis @ fields).reshape(3, 3, m)
+        if stretch[0] == "scale":
+            fields *= stretch[1]
+            return (basis @ fields).reshape(3, 3, m)
+        if stretch[0] == "fields":
+            # R S = sum_a sum_i r_a e_i (B_a C_i): products of the fields, products of the bases.
+            s_basis, s_fields = stretch[1:]
+            J, K = basis.shape[1], s_basis.shape[1]
+            B = basis.T.reshape(J, 3, 3)
+            C = s_basis.T.reshape(K, 3, 3)
+            product_basis = (B[:, None] @ C[None]).reshape(J * K, 9).T
+            product_fields = (fields[:, None, :] * s_fields[None, :, :]).reshape(J * K, m)
+            return (product_basis @ product_fields).reshape(3, 3, m)
+        R = (basis @ fields).reshape(3, 3, m)
+        return _times_symmetric(R, stretch[1])
+
+    R = rotation[1]
+    if stretch is None:
+        return R
+    if stretch[0] == "scale":
+        R *= stretch[1]
+        return R
+    if stretch[0] == "fields":
+        s_basis, s_fields = stretch[1:]
+        S = (s_basis[[3 * i + j for i, j in _SYM_PAIRS]] @ s_fields)
+        return _times_symmetric(R, S)
+    return _times_symmetric(R, stretch[1])
+
+
+def _blended_rotations(W, omega):
+    """Rotations ``exp(hat(sum_h w_fh omega_h))``: None when all are the identity;
+    ``("fields", basis (9, 3), fields (3, m))`` when every handle turns about one axis
+    (``R = I + sin(t) K + (1 - cos t) K^2``, K = hat(axis), fields 1, sin t, 1 - cos t);
+    otherwise ``("rows", R (3, 3, m))``."""
+    m = W.shape[1]
+    norms = np.linalg.norm(omega, axis=1)
+    largest = int(np.argmax(norms))
+    if norms[largest] <= _ZERO_TOL:
+        return None
+    axis = omega[largest] / norms[largest]
+    along = omega @ axis
+    across = np.linalg.norm(omega - along[:, None] * axis, axis=1)
+    if np.all(across <= _SHARED_TOL * np.maximum(1.0, norms)):
+        theta = along @ W
+        K = so3.hat(axis)
+        basis = np.stack([np.eye(3).ravel(), K.ravel(), (K @ K).ravel()], axis=1)
+        fields = np.empty((3, m))
+        fields[0] = 1.0
+        np.sin(theta, out=fields[1])
+        np.cos(theta, out=fields[2])
+        np.subtract(1.0, fields[2], out=fields[2])
+        return "fields", basis, fields
+    return "rows", _rodrigues(omega.T @ W)
+
+
+def _rodrigues(w):
+    """Rotation matrices (3, 3, m) of rotation vectors w (3, m), per component.
+
+    ``R = cos(t) I + (sin(t)/t) hat(w) + ((1 - cos t)/t^2) w w^T``. At t = 0 both quotients
+    are 0/tiny = 0 and R = I exactly; for small t the absolute error of 1 - cos t (one ulp)
+    times |w|^2 / t^2 = 1 stays at rounding level, so no series branch is needed.
+    """
+    x, y, z = w
+    m = w.shape[1]
+    t2 = x * x
+    t2 += y * y
+    t2 += z * z
+    t = np.sqrt(t2)
+    c = np.cos(t)
+    a = np.sin(t)
+    a /= np.maximum(t, 1e-300)
+    b = 1.0 - c
+    b /= np.maximum(t2, 1e-300)
+    R = np.empty((3, 3, m))
+    sym = np.empty(m)
+    skew = t  # t is no longer needed: reuse its buffer
+    for i, j, k, sign in ((0, 1, 2, 1.0), (0, 2, 1, -1.0), (1, 2, 0, 1.0)):
+        # R_ij = b w_i w_j - sign a w_k, R_ji = b w_i w_j + sign a w_k (hat(w)_ij = -sign w_k)
+        np.multiply(b, w[i], out=sym)
+        sym *= w[j]
+        np.multiply(a, w[k], out=skew)
+        if sign < 0:
+            skew *= -1.0
+        np.subtract(sym, skew, out=R[i, j])
+        np.add(sym, skew, out=R[j, i])
+    for i in range(3):
+        np.multiply(b, w[i], out=sym)
+        np.multiply(sym, w[i], out=R[i, i])
+        R[i, i] += c
+    return R
+
+
+def _blended_stretches(W, Y):
+    """Stretches ``exp(sum_h w_fh Y_h)``: None when all are the identity; ``("scale", (m,))``
+    a uniform factor per face; ``("fields", basis (9, 3), fields (3, m))`` when the Y_h share
+    eigenvectors q_i (basis q_i q_i^T, fields exp of the blended eigenvalues); otherwise
+    ``("sym", (6, m))`` symmetric rows (xx, yy, zz, xy, xz, yz)."""
+    h = W.shape[0]
+    size = np.abs(Y).max(initial=0.0)
+    if size <= _ZERO_TOL:
+        return None
+    tol = _SHARED_TOL * max(1.0, size)
+    log_scale = np.trace(Y, axis1=1, axis2=2) / 3.0
+    if np.abs(Y - log_scale[:, None, None] * np.eye(3)).max() <= tol:
+        return "scale", np.exp(log_scale @ W)
+    # Shared eigenvectors: the eigenvectors of a generic combination diagonalise every Y_h when
+    # they commute (always for one handle). If the combination happens to have a repeated
+    # eigenvalue the check fails and the general path below gives the same answer, slower.
+    mix = np.tensordot(1.0 + 0.618034 * np.arange(h), Y, axes=1)
+    _, Q = np.linalg.eigh(mix)
+    D = np.swapaxes(Q, 0, 1)[None] @ Y @ Q[None]
+    diag = np.diagonal(D, axis1=1, axis2=2)  # (h, 3)
+    if np.abs(D - diag[:, :, None] * np.eye(3)).max() <= tol:
+        basis = np.stack([np.outer(Q[:, i], Q[:, i]).ravel() for i in range(3)], axis=1)
+        return "fields", basis, np.exp(diag.T @ W)
+    rows = np.array([Y[:, i, j] for i, j in _SYM_PAIRS]) @ W  # (6, m)
+    return "sym", _sym_exp_rows(rows)
+
+
+def _sym_exp_rows(rows, terms=18, radius=1.0):
+    """Exponentials of symmetric matrices given as rows (6, m) (xx, yy, zz, xy, xz, yz).
+
+    ``Y = s I + Z`` with ``s = tr Y / 3``; ``exp(Z) = e0 I + e1 Z + e2 Z^2`` by Cayley-Hamilton
+    (``Z^3 = p Z + q I``, ``p = tr(Z^2) / 2``, ``q = det Z`` for traceless Z), so the Taylor
+    series and the squarings run on three scalars per face instead of 3x3 products. Z is scaled
+    by 2^-k to Frobenius norm <= ``radius``, where 18 terms leave a remainder below 1e-17
+    (measured: relative error 1e-14 for |Y| ~ 5, where scipy's expm gives 1e-12).
+    """
+    xx, yy, zz, xy, xz, yz = rows
+    s = (xx + yy + zz) / 3.0
+    dx, dy, dz = xx - s, yy - s, zz - s
+    p = 0.5 * (dx * dx + dy * dy + dz * dz) + xy * xy + xz * xz + yz * yz
+    q = dx * (dy * dz - yz * yz) - xy * (xy * dz - yz * xz) + xz * (xy * yz - dy * xz)
+    largest = float(np.sqrt(2.0 * p.max(initial=0.0)))
+    k = max(0, int(np.ceil(np.log2(largest / radius)))) if largest > radius else 0
+    ps = p / 4.0 ** k
+    qs = q / 8.0 ** k
+    # Coefficients of Z^n / n! in the basis (I, Z, Z^2), and their running sums.
+    t0, t1, t2 = np.ones_like(p), np.zeros_like(p), np.zeros_like(p)
+    e0, e1, e2 = t0.copy(), t1.copy(), t2.copy()
+    for n in range(1, terms + 1):
+        t0, t1, t2 = t2 * qs / n, (t0 + t2 * ps) / n, t1 / n
+        e0 += t0
+        e1 += t1
+        e2 += t2
+    for _ in range(k):
+        # (e0 + e1 Z + e2 Z^2)^2 reduced with Z^3 = p Z + q I and Z^4 = p Z^2 + q Z; then the
+        # basis of the doubled matrix 2Z: e1 / 2, e2 / 4, p * 4, q * 8.
+        e12 = e1 * e2
+        e0, e1, e2 = (e0 * e0 + 2.0 * e12 * qs,
+                      (2.0 * e0 * e1 + 2.0 * e12 * ps + e2 * e2 * qs) / 2.0,
+                      (2.0 * e0 * e2 + e1 * e1 + e2 * e2 * ps) / 4.0)
+        ps = ps * 4.0
+        qs = qs * 8.0
+    Z = (dx, dy, dz, xy, xz, yz)
+    full = [[Z[_SYM_INDEX[i][j]] for j in range(3)] for i in range(3)]
+    scale = np.exp(s)
+    out = np.empty_like(rows)
+    for r, (i, j) in enumerate(_SYM_PAIRS):
+        square = full[i][0] * full[0][j] + full[i][1] * full[1][j] + full[i][2] * full[2][j]
+        entry = e1 * full[i][j] + e2 * square
+        if i == j:
+            entry += e0
+        out[r] = scale * entry
+    return out
+
+
+def _sym_rows_to_full(S):
+    """(6, m) symmetric rows -> (9, m) rows of full matrices."""
+    return S[[_SYM_INDEX[i][j] for i in range(3) for j in range(3)]]
+
+
+def _times_symmetric(R, S):
+    """Per-face products ``R_f S_f``: R (3, 3, m), S symmetric rows (6, m) -> (3, 3, m)."""
+    out = np.empty_like(R)
+    tmp = np.empty(R.shape[-1])
+    for i in range(3):
+        for j in range(3):
+            np.multiply(R[i, 0], S[_SYM_INDEX[0][j]], out=out[i, j])
+            np.multiply(R[i, 1], S[_SYM_INDEX[1][j]], out=tmp)
+            out[i, j] += tmp
+            np.multiply(R[i, 2], S[_SYM_INDEX[2][j]], out=tmp)
+            out[i, j] += tmp
+    return out
