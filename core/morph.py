@@ -349,6 +349,8 @@ class _Rebuild:
 
     def barycenters(self, X):
         """Mass-weighted barycenter of every component, (c, 3)."""
+        if self.components == 1:  # the common case: one product, no scatter
+            return (self.mass @ X)[None] / self.component_mass[:, None]
         w = self.mass[self.used]
         out = np.empty((self.components, 3))
         for d in range(3):
@@ -370,7 +372,10 @@ class _Rebuild:
         if self.anchoring == "barycenter" and np.any(self.free_components):
             shift = component_targets - self.barycenters(X)
             shift[~self.free_components] = 0.0
-            X[self.used] += shift[self.vertex_component]
+            if self.components == 1 and len(self.used) == self.n:
+                X += shift[0]
+            else:
+                X[self.used] += shift[self.vertex_component]
         return X
 
 

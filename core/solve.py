@@ -80,7 +80,7 @@ class DirichletSolver:
         if self._factor is not None:
             b = rhs[self.free]
             if len(self.fixed):
-                b = b - self._A_fk @ known
+                b -= self._A_fk @ known
             x[self.free] = self._factor.solve(b)
         return x[:, 0] if squeeze else x
 
