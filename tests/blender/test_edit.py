@@ -295,3 +295,34 @@ result = out
     assert out["island"]["ret"] == ["FINISHED"]
     assert any("island" in note.lower() for note in out["island"]["notes"])
     assert "press Bind again" in out["topology_status"]
+
+
+def test_rendering_an_animation_with_a_live_edit(blender, tmp_path):
+    code = SETUP + """
+obj, X, groups = make_bar()
+ctrl = control()
+setup_edit(obj, [("Top", ctrl)])
+ctrl.keyframe_insert("rotation_euler", frame=1)
+ctrl.rotation_euler = (math.radians(90), 0, 0); ctrl.keyframe_insert("rotation_euler", frame=3)
+scene = bpy.context.scene
+cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+scene.collection.objects.link(cam); scene.camera = cam
+cam.location = (12, 0, 0); cam.rotation_euler = (math.radians(90), 0, math.radians(90))
+scene.render.engine = "BLENDER_WORKBENCH"
+scene.render.resolution_x = scene.render.resolution_y = 32
+scene.frame_start, scene.frame_end = 1, 3
+scene.render.filepath = os.path.join(params["out"], "frame_")
+bpy.ops.render.render(animation=True)
+scene.frame_set(3)
+top = evaluated(obj)[groups["Top"]]
+result = {"files": sorted(os.listdir(params["out"])), "lock": scene.render.use_lock_interface,
+          "spread": np.ptp(top, axis=0)}
+"""
+    out_dir = tmp_path / "render"
+    out_dir.mkdir()
+    out = blender.run(code, out=str(out_dir))
+    assert out["files"] == ["frame_0001.png", "frame_0002.png", "frame_0003.png"]
+    assert out["lock"] is True
+    # The top cap (flat in xy at rest) turned 90 deg about x with its control: now flat in xz.
+    spread = np.array(out["spread"])
+    assert spread[2] > 0.35 and spread[1] < 0.05
