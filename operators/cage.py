@@ -72,6 +72,7 @@ class LOGEXP_OT_cage_bind(bpy.types.Operator):
         s.result_key = block.name
         s.created_basis = created
         s.signature = bridge.topology_text(obj.data)
+        s.cage_name = s.cage.name
         s.bound = True
         live.lock_interface_for_render(context.scene)
         cage_live.remember(obj, binding, rest_cage)

@@ -50,6 +50,9 @@ def check_object(obj):
     if obj.mode == "EDIT":
         raise ValueError("Leave Edit Mode on the deformed mesh first")
     cage = obj.logexp_cage.cage
+    if cage is None and obj.logexp_cage.bound:
+        raise ValueError(f'The cage "{obj.logexp_cage.cage_name}" was deleted: choose another '
+                         "cage and Bind again, or Unbind")
     if cage is None:
         raise ValueError("Choose a cage object")
     if cage.name not in bpy.data.objects:

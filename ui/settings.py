@@ -163,6 +163,7 @@ class LOGEXP_PG_cage(bpy.types.PropertyGroup):
     result_key: StringProperty(default="")
     signature: StringProperty(default="")
     created_basis: BoolProperty(default=False)
+    cage_name: StringProperty(default="", description="The cage bound to, for messages")
 
 
 classes = (LOGEXP_PG_inbetween, LOGEXP_PG_settings, LOGEXP_PG_morph_constraint,
