@@ -1,0 +1,835 @@
+"""Cage deformation: a closed low-poly cage moves the points it encloses.
+
+``bind(points, cage_vertices, cage_faces, method)`` computes per-point weights once;
+``CageBinding.deform(cage_vertices)`` then maps the rest points for every new cage pose.
+
+Methods
+-------
+``"mvc"``: mean value coordinates (Ju, Schaefer and Warren 2005; closed forms in
+``cage_mvc``). Linear precision: an affine map of the cage moves every point by exactly that
+map. A frame is one matrix product ``W^T V'`` with the dense (nv, n) weights.
+
+``"green"``: Green coordinates (Lipman, Levin and Cohen-Or 2008; ``cage_green``),
+``x' = sum phi_i v'_i + sum psi_f s_f n'_f`` with the paper's per-face stretch factors s_f.
+Similarities of the cage are reproduced exactly and shapes are preserved (quasi-conformal).
+Outside the cage the plain coordinates reproduce 0 instead of x, so there they are
+continued through the faces as the paper suggests: face f adds ``(alpha, beta)`` with
+``x = sum alpha_i v_i + beta n_f`` (the affine coordinates of x in the face's frame), and the
+continuations of all faces are blended with the mean value face weights below, which tend to
+1 for the face a point is about to cross. The result is continuous across the cage.
+
+``"logexp"``: log-exp blending of the cage faces' affine maps (after Kaji's cage deformers
+and Liu and Anjyo 2015). Per cage face j, ``A_j = E'_j E_j^-1`` from the fourth-vertex frames
+(``mesh.frames``) and ``b_j`` such that the face centroid maps onto the deformed centroid,
+both about the rest cage centroid o. A point moves by
+``x' = o + exp(rho X) exp(kappa s I + tau Y0) (x - o) + b`` where ``(X, s I + Y0, b)`` are the
+blended parameters ``sum_j w_j psi(A_j, b_j)`` (Kaji and Ochiai's parametrization, X as a
+rotation vector, s = tr(Y) / 3 the scale and Y0 the traceless stretch) and rho, kappa, tau are
+the rotation, scale and stretch strengths (global factors, or per cage vertex / face, blended
+with the same weights w_j).
+
+Log-exp weights
+---------------
+The weights over cage faces are the faces' shares of the mean value normalisation: the mean
+value integral ``∫ dOmega / r`` over the sphere around x splits into one term per face,
+``W_j(x) = h_j ∫_j |p - x|^-4 dA`` (the face's solid angle weighted by inverse distance).
+Shares ``|W_j| / sum |W|`` are smooth, positive, tend to 1 on the face a point approaches and
+reproduce any map common to all faces. A smooth relative cutoff then makes them local: a face
+whose share is below ``cutoff[0]`` times the smooth maximum of the point's shares
+(the 8-norm) gets no weight, above ``cutoff[1]`` times it keeps its share, with a C2 ramp
+between. Points near a region of the cage are then governed by that region alone, which is
+what lets a per-region strength of 0 hold exactly there; points deep inside still blend many
+faces. ``cutoff=None`` keeps the plain shares.
+
+Rotations are made consistent before blending: faces are visited along a breadth-first tree
+of the face adjacency, and each face's rotation vector takes the branch (``so3.nearest_branch``)
+nearest to its parent's plus the offset the two had in the previous deform call (at bind:
+rest, zero), so rigid motions past 180 degrees stay rigid and a cage spun over frames keeps
+turning instead of flipping back.
+
+On the cage the log-exp weights are the limit from inside along the cage normal there.
+The deformation is smooth inside and outside the cage and continuous through face interiors,
+but not through cage corners: seen from outside a corner the faces' shares differ from those
+seen from inside, and the blended face maps disagree away from their own faces. (Mean value
+and Green deformations are continuous through the whole cage.)
+
+A face whose deformed triangle collapses, or turns inside out (the point just behind it at
+rest, carried by mean value coordinates, is no longer behind it), has no usable map: points
+that depend on such faces are blended to their mean value position, and
+``CageBinding.last_warnings`` says how many.
+"""
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from scipy.sparse import csgraph, csr_matrix
+from scipy.sparse import vstack as sp_vstack
+
+from . import _checks, cage_green, cage_mvc, mesh, polar, so3, sym
+
+METHODS = ("mvc", "green", "logexp")
+DEFAULT_CHUNK = 256
+DEFAULT_CUTOFF = (0.05, 0.15)
+# Offset of the reference point behind each face for the inversion test, relative to the
+# square root of the face's doubled area.
+_REFERENCE_DEPTH = 0.05
+# Unit-scale distance inside the cage at which log-exp face shares of points on the cage are
+# taken (their limit along the inward normal).
+_ON_CAGE_OFFSET = 1e-9
+# Inverted-face weight share at which a point has fully switched to its mean value position.
+_FALLBACK_SHARE = 0.05
+# A deformed face whose area shrank below this fraction of its rest area has collapsed.
+_COLLAPSE = 1e-10
+# Points per block of the per-point exponentials (cache-sized; one thread: the many small
+# array operations gain nothing from threads).
+_POINT_BLOCK = 16384
+# Log-exp weights are stored sparse (CSR: 12 bytes a nonzero against 8 dense) below this
+# fraction of nonzero entries. They stay float64: float32 weights put ~6e-8 relative noise
+# on the blended parameters from point to point, which shows as ~1e-6 spurious stretch on
+# a fine mesh.
+_SPARSE_DENSITY = 0.5
+
+_BIND_OPTIONS = {
+    "mvc": (),
+    "green": (),
+    "logexp": ("cutoff", "rotation", "scale", "stretch"),
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Input checks
+
+
+def _check_points(points):
+    X = _checks.batch(points, (3,), "points")
+    if X.ndim != 2 or len(X) == 0:
+        raise ValueError(f"points: expected shape (n, 3) with n >= 1, got {X.shape}")
+    return np.ascontiguousarray(X)
+
+
+def _check_cage(V, F):
+    """Validate a cage; returns (V, F outward-oriented, warnings)."""
+    V, F = mesh.check(V, F)
+    if len(F) < 4:
+        raise ValueError(
+            f"cage: {len(F)} face(s) cannot enclose a volume; a cage needs a closed surface "
+            "of at least 4 triangles"
+        )
+    notes = []
+    degenerate = mesh.degenerate_faces(V, F)
+    if np.any(degenerate):
+        idx = np.flatnonzero(degenerate)
+        raise ValueError(
+            f"cage: {len(idx)} face(s) have zero area (first: face {idx[0]}); merge or dissolve "
+            "them (e.g. Merge by Distance, Dissolve Degenerate) and bind again"
+        )
+    directed = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    undirected = np.sort(directed, axis=1)
+    _, counts = np.unique(undirected, axis=0, return_counts=True)
+    boundary = int(np.count_nonzero(counts == 1))
+    nonmanifold = int(np.count_nonzero(counts > 2))
+    if boundary or nonmanifold:
+        parts = []
+        if boundary:
+            parts.append(f"{boundary} boundary edge(s) (holes)")
+        if nonmanifold:
+            parts.append(f"{nonmanifold} non-manifold edge(s) shared by more than two faces")
+        raise ValueError(
+            "cage: not a closed manifold surface: " + " and ".join(parts)
+            + "; fill the holes and separate the extra faces so every edge joins exactly two "
+            "faces"
+        )
+    _, dir_counts = np.unique(directed, axis=0, return_counts=True)
+    flipped = int(np.count_nonzero(dir_counts > 1))
+    if flipped:
+        raise ValueError(
+            f"cage: face orientations disagree across {flipped} edge(s); recalculate the "
+            "cage's normals (Mesh > Normals > Recalculate Outside) and bind again"
+        )
+    volume = mesh.volume(V, F)
+    if volume == 0.0:
+        raise ValueError("cage: encloses no volume; a cage must be a closed solid shell")
+    if volume < 0:
+        F = F[:, [0, 2, 1]]
+        notes.append("cage normals point inward; they were flipped for the binding")
+    return V, F, notes
+
+
+def _unit_frame(V):
+    """Centre and scale that map the cage to a unit bounding-box diagonal."""
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    return 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+
+
+# --------------------------------------------------------------------------------------------
+# Chunked evaluation
+
+
+def _map_chunks(func, n, chunk_size, threads, progress):
+    """Call ``func(start, stop)`` over chunks of range(n), in threads (numpy releases the GIL
+    in its array loops); ``progress(fraction)`` after each chunk, from the calling thread."""
+    bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
+    if threads is None:
+        threads = min(2, os.cpu_count() or 1)
+    done = 0
+    if threads <= 1 or len(bounds) == 1:
+        for s, e in bounds:
+            func(s, e)
+            done += e - s
+            if progress is not None:
+                progress(done / n)
+        return
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        # Submit in waves so that at most 2 * threads chunks are in flight (bounded memory).
+        pending = []
+        for s, e in bounds:
+            pending.append((pool.submit(func, s, e), e - s))
+            if len(pending) >= 2 * threads:
+                future, size = pending.pop(0)
+                future.result()
+                done += size
+                if progress is not None:
+                    progress(done / n)
+        for future, size in pending:
+            future.result()
+            done += size
+            if progress is not None:
+                progress(done / n)
+
+
+def _smoothstep(t):
+    """C2 ramp 0 -> 1 on [0, 1], clamped outside."""
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * t * (t * (6.0 * t - 15.0) + 10.0)
+
+
+def _mvc_chunk(geo, Xu, vertices, shares=True):
+    """Mean value vertex weights (normalised, (nv, P); None unless ``vertices``) and face
+    shares (|W_f| / sum, (nf, P); None unless ``shares``) with the on-cage limits filled in;
+    plus the inside mask (P,) and on-cage mask (P,)."""
+    vertex, face, on, d = cage_mvc.chunk(geo, Xu, vertices=vertices)
+    total = face.sum(axis=0)
+    on_any = on.any(axis=0)
+    inside = total > 0
+    absface = np.abs(face) if shares else None
+    if np.any(on_any):
+        cols = np.flatnonzero(on_any)
+        sub_on = on[:, cols]
+        dc = d[:, :, cols]
+        dc = np.where(np.abs(dc) <= cage_mvc.ON_CAGE_TOL, 0.0, dc)
+        # Face shares on the cage: their limit from inside along the normal of the cage
+        # there (touching faces' normals weighted by the angle they subtend at the point).
+        phi = np.where(sub_on, geo.subtended_angle(np.moveaxis(dc, 1, 0)), 0.0)
+        inward = -(phi.T @ geo.normal)
+        inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+        if shares:
+            _, near, _, _ = cage_mvc.chunk(geo, Xu[cols] + _ON_CAGE_OFFSET * inward,
+                                           vertices=False)
+            absface[:, cols] = np.abs(near)
+        inside[cols] = True
+        if vertices:
+            # The cage's own barycentric coordinates (linear on an edge, 1 at a vertex).
+            f = np.argmax(sub_on, axis=0)
+            bary = np.clip(dc[f, :, np.arange(len(cols))] * geo.inv_height[f], 0.0, None)
+            bary /= bary.sum(axis=1, keepdims=True)
+            block = np.zeros((geo.nv, len(cols)))
+            np.add.at(block, (geo.F[f], np.arange(len(cols))[:, None]), bary)
+            vertex[:, cols] = block
+            total[cols] = 1.0
+    if vertices:
+        vertex /= total
+    if shares:
+        absface /= absface.sum(axis=0)
+    return vertex, absface, inside, on_any
+
+
+def _localise(shares, cutoff):
+    """Smooth relative cutoff of face shares (nf, P) -> normalised local weights."""
+    if cutoff is None:
+        return shares
+    lo, hi = cutoff
+    top = shares.max(axis=0)
+    r = shares / top
+    smooth_max = np.sum(r ** 8, axis=0) ** 0.125
+    keep = _smoothstep((r / smooth_max - lo) / (hi - lo))
+    w = shares * keep
+    w /= w.sum(axis=0)
+    return w
+
+
+# --------------------------------------------------------------------------------------------
+# Fast per-point exponentials on component arrays
+
+
+def _rotation_coefficients(wx, wy, wz):
+    """cos theta, sin(theta) / theta, (1 - cos theta) / theta^2 of rotation vectors."""
+    theta2 = wx * wx
+    theta2 += wy * wy
+    theta2 += wz * wz
+    theta = np.sqrt(theta2)
+    c = np.cos(theta)
+    small = theta < 1e-4
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(theta) / safe)
+    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - c) / (safe * safe))
+    return c, a, b
+
+
+def _rotate(wx, wy, wz, vx, vy, vz):
+    """exp(hat w) v by Rodrigues' formula in vector form (no matrix is formed)."""
+    c, a, b = _rotation_coefficients(wx, wy, wz)
+    dot = wx * vx + wy * vy + wz * vz
+    dot *= b
+    return (
+        c * vx + a * (wy * vz - wz * vy) + dot * wx,
+        c * vy + a * (wz * vx - wx * vz) + dot * wy,
+        c * vz + a * (wx * vy - wy * vx) + dot * wz,
+    )
+
+
+def _expm1_ratio(x):
+    """expm1(x) / x, 1 at 0."""
+    safe = np.where(x == 0.0, 1.0, x)
+    return np.where(x == 0.0, 1.0, np.expm1(safe) / safe)
+
+
+def _traceless_exp_coefficients(a00, a11, a22, m01, m02, m12):
+    """Coefficients of exp M for traceless symmetric M (entries as arrays).
+
+    Eigenvalues in closed form (trigonometric solution of the characteristic cubic), then
+    the Newton form of the interpolating polynomial,
+    ``exp M = e^l1 I + f[l1, l2] (M - l1) + f[l1, l2, l3] (M - l1)(M - l2)``, with divided
+    differences written through expm1 so equal or close eigenvalues lose nothing (an
+    eigenvalue error e only perturbs the result by O(e^2)). Returns ``(l1, e1, c1, c2)`` with
+    ``exp M = e1 I + c1 B + c2 B^2``, ``B = M - l1 I``.
+    """
+    j2 = 0.5 * (a00 * a00 + a11 * a11 + a22 * a22) + m01 * m01 + m02 * m02 + m12 * m12
+    j3 = (a00 * (a11 * a22 - m12 * m12) - m01 * (m01 * a22 - m12 * m02)
+          + m02 * (m01 * m12 - a11 * m02))
+    r = np.sqrt(j2 / 3.0)
+    r3 = r * r * r
+    positive = r3 > 0.0
+    q = np.where(positive, j3 / (2.0 * np.where(positive, r3, 1.0)), 0.0)
+    ang = np.arccos(np.clip(q, -1.0, 1.0)) / 3.0
+    l1 = 2.0 * r * np.cos(ang)
+    l3 = 2.0 * r * np.cos(ang + 2.0 * np.pi / 3.0)
+    l2 = -l1 - l3
+    e2 = np.exp(l2)
+    g12 = l1 - l2
+    d12 = e2 * _expm1_ratio(g12)
+    d23 = np.exp(l3) * _expm1_ratio(l2 - l3)
+    spread = l1 - l3
+    tight = spread < 1e-5
+    c2 = np.where(tight, 0.5 * e2, (d12 - d23) / np.where(tight, 1.0, spread))
+    e1 = e2 + g12 * d12
+    c1 = d12 + c2 * g12
+    return l1, e1, c1, c2
+
+
+def _symmetric_apply(a00, a11, a22, m01, m02, m12, vx, vy, vz):
+    """M v for symmetric M given by its entries."""
+    return (
+        a00 * vx + m01 * vy + m02 * vz,
+        m01 * vx + a11 * vy + m12 * vz,
+        m02 * vx + m12 * vy + a22 * vz,
+    )
+
+
+def _traceless_exp_apply(a00, a11, a22, m01, m02, m12, vx, vy, vz):
+    """exp(M) v for traceless symmetric M (entries as arrays)."""
+    l1, e1, c1, c2 = _traceless_exp_coefficients(a00, a11, a22, m01, m02, m12)
+    b00, b11, b22 = a00 - l1, a11 - l1, a22 - l1
+    u = _symmetric_apply(b00, b11, b22, m01, m02, m12, vx, vy, vz)
+    w = _symmetric_apply(b00, b11, b22, m01, m02, m12, *u)
+    return tuple(e1 * v + c1 * ui + c2 * wi for v, ui, wi in zip((vx, vy, vz), u, w))
+
+
+def _rotation_exp(omega):
+    """Rotation matrices of rotation vectors (..., 3) -> (..., 3, 3) by the per-point path of
+    the log-exp deformer (agrees with ``so3.exp``)."""
+    w = _checks.batch(omega, (3,), "omega")
+    flat = w.reshape(-1, 3)
+    cols = [_rotate(flat[:, 0], flat[:, 1], flat[:, 2], *e) for e in np.eye(3)[:, :, None]]
+    R = np.stack([np.stack(c, -1) for c in cols], -1)
+    return R.reshape(w.shape[:-1] + (3, 3))
+
+
+def _symmetric_exp(Y):
+    """exp of symmetric matrices (..., 3, 3) by the per-point path of the log-exp deformer
+    (agrees with ``sym.exp``)."""
+    Y = _checks.batch(Y, (3, 3), "Y")
+    flat = Y.reshape(-1, 3, 3)
+    mean = np.trace(flat, axis1=1, axis2=2) / 3.0
+    entries = (flat[:, 0, 0] - mean, flat[:, 1, 1] - mean, flat[:, 2, 2] - mean,
+               flat[:, 0, 1], flat[:, 0, 2], flat[:, 1, 2])
+    cols = [_traceless_exp_apply(*entries, *e) for e in np.eye(3)[:, :, None]]
+    S = np.stack([np.stack(c, -1) for c in cols], -1) * np.exp(mean)[:, None, None]
+    return S.reshape(Y.shape)
+
+
+def _logexp_points(blended, center, x, origin, strengths, out):
+    """Deformed points from blended parameters: one block of points.
+
+    blended : (k, m) rows [omega (3), Y (xx yy zz xy xz yz), b (3), total, fields...]
+    center : (12,) float64 parameter centre; x : (3, m) rest points about the origin
+    strengths : (rotation, scale, stretch), each a float or the index of its row
+    """
+    inv_total = 1.0 / blended[12]
+
+    def row(k):
+        return blended[k] * inv_total
+
+    p = [row(k) + center[k] for k in range(12)]
+    rho, kap, tau = (row(s) if isinstance(s, int) else s for s in strengths)
+    mean = (p[3] + p[4] + p[5]) / 3.0
+    stretch = (tau * (p[3] - mean), tau * (p[4] - mean), tau * (p[5] - mean),
+               tau * p[6], tau * p[7], tau * p[8])
+    v = _traceless_exp_apply(*stretch, x[0], x[1], x[2])
+    v = _rotate(rho * p[0], rho * p[1], rho * p[2], *v)
+    scale = np.exp(kap * mean)
+    for i in range(3):
+        out[:, i] = v[i] * scale + (p[9 + i] + origin[i])
+
+
+# --------------------------------------------------------------------------------------------
+# Binding
+
+
+class CageBinding:
+    """Weights of points bound to a cage; ``deform`` maps them for new cage poses.
+
+    Attributes
+    ----------
+    method : "mvc", "green" or "logexp"
+    rest_points : (n, 3) the bound points; rest_cage : (nv, 3); faces : (nf, 3) outward
+    outside : (n,) bool, points outside the cage at bind time
+    on_cage : (n,) bool, points on the cage surface (within 1e-12 of the cage size)
+    warnings : list of str from bind; last_warnings : list of str from the last deform
+    """
+
+    def __init__(self, method, points, cage_vertices, cage_faces, options):
+        self.method = method
+        self.rest_points = points
+        self.rest_cage = cage_vertices
+        self.faces = cage_faces
+        self.warnings = []
+        self.last_warnings = []
+        self._options = options
+
+    # -- shapes and accessors ----------------------------------------------------------------
+    @property
+    def n_points(self):
+        return len(self.rest_points)
+
+    @property
+    def n_cage_vertices(self):
+        return len(self.rest_cage)
+
+    @property
+    def n_cage_faces(self):
+        return len(self.faces)
+
+    @property
+    def weights(self):
+        """Mean value coordinates (n, nv) (method "mvc"; a view of the stored weights)."""
+        return self._vertex_weights.T
+
+    @property
+    def phi(self):
+        """Green vertex coordinates (n, nv) (method "green")."""
+        return self._green[: self.n_cage_vertices].T
+
+    @property
+    def psi(self):
+        """Green face coordinates (n, nf) in world lengths (method "green")."""
+        return self._green[self.n_cage_vertices:].T
+
+    @property
+    def face_weights(self):
+        """Log-exp weights over cage faces as a dense (n, nf) array, rows summing to 1
+        (method "logexp"; stored sparse when most entries are 0)."""
+        W = self._face_weights
+        if isinstance(W, np.ndarray):
+            return W
+        return sp_vstack([block for _, block in W], format="csr").toarray()
+
+    # -- deformation -------------------------------------------------------------------------
+    def _check_cage_pose(self, cage_vertices):
+        V = np.asarray(cage_vertices, dtype=np.float64)
+        if V.ndim != 2 or V.shape[1] != 3:
+            raise ValueError(f"cage_vertices: expected shape (nv, 3), got {V.shape}")
+        if len(V) != self.n_cage_vertices:
+            raise ValueError(
+                f"cage_vertices: the cage was bound with {self.n_cage_vertices} vertices but "
+                f"now has {len(V)}; its topology changed, so bind again"
+            )
+        return _checks.batch(V, (3,), "cage_vertices")
+
+    def deform(self, cage_vertices, **strengths):
+        """Deformed points (n, 3) for a new pose of the cage (nv, 3).
+
+        Strengths (method "logexp" only): ``rotation``, ``scale``, ``stretch``, each a scalar
+        >= 0 or an array of per-cage-vertex (nv,) or per-cage-face (nf,) factors (a vertex
+        array is averaged onto the faces; for nv == nf it is read as per vertex). Defaults
+        are the values given to ``bind`` (1: follow the cage).
+        """
+        V = self._check_cage_pose(cage_vertices)
+        self.last_warnings = []
+        if self.method == "logexp":
+            return self._deform_logexp(V, strengths)
+        if strengths:
+            raise ValueError(
+                f"strengths {sorted(strengths)} apply to method 'logexp' only; this binding "
+                f"uses '{self.method}'"
+            )
+        if self.method == "mvc":
+            return np.ascontiguousarray((V.T @ self._vertex_weights).T)
+        normals = mesh.face_normals(V, self.faces)
+        s = cage_green.stretch_factors(self.rest_cage, V, self.faces)
+        Q = np.concatenate([V, normals * s[:, None]])
+        return np.ascontiguousarray((Q.T @ self._green).T)
+
+    # -- log-exp -----------------------------------------------------------------------------
+    def _blend(self, M):
+        """``(W @ M)^T`` (k, n) for the log-exp face weights W (dense, or CSR row blocks)."""
+        W = self._face_weights
+        if isinstance(W, np.ndarray):
+            return np.ascontiguousarray((W @ M).T)
+        out = np.empty((M.shape[1], self.n_points))
+
+        def work(part):
+            start, block = part
+            out[:, start:start + block.shape[0]] = (block @ M).T
+
+        if len(W) == 1:
+            work(W[0])
+        else:
+            # scipy's sparse product is single-threaded but releases the GIL.
+            with ThreadPoolExecutor(max_workers=len(W)) as pool:
+                list(pool.map(work, W))
+        return out
+
+    def _strength(self, name, value):
+        if value is None:
+            value = self._options.get(name, 1.0)
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.ndim == 0:
+            if not np.isfinite(arr) or arr < 0:
+                raise ValueError(f"{name}: expected a strength >= 0, got {value!r}")
+            return float(arr), None
+        if arr.ndim != 1 or len(arr) not in (self.n_cage_vertices, self.n_cage_faces):
+            raise ValueError(
+                f"{name}: expected a scalar, {self.n_cage_vertices} per-vertex or "
+                f"{self.n_cage_faces} per-face strengths, got shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise ValueError(f"{name}: strengths must be finite and >= 0")
+        if len(arr) == self.n_cage_vertices:
+            arr = arr[self.faces].mean(axis=1)
+        return 1.0, arr
+
+    def _face_maps(self, V):
+        """Linear parts (nf, 3, 3), translations about o (nf, 3) and the usable-face mask."""
+        F = self.faces
+        E = mesh.frames(V, F)
+        A = E @ self._rest_frames_inv
+        area = mesh.face_areas(V, F)
+        centroid = V[F].mean(axis=1)
+        collapsed = area <= _COLLAPSE * self._rest_areas
+        reference = self._reference_weights @ V
+        normal = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        behind = np.einsum("ij,ij->i", normal, reference - centroid) < 0
+        usable = ~collapsed & behind & (np.linalg.det(A) > 0)
+        b = (centroid - self._origin) - np.einsum("fij,fj->fi", A, self._rest_centroids
+                                                   - self._origin)
+        return A, b, usable
+
+    def _consistent_logs(self, R, usable):
+        """Rotation vectors on branches consistent along the face tree and with the previous
+        call; faces without a usable map inherit their predicted value."""
+        principal = np.zeros((self.n_cage_faces, 3))
+        principal[usable] = so3.log(R[usable])
+        prev = self._previous_logs
+        omega = np.empty_like(principal)
+        for level, (idx, parent) in enumerate(self._tree_levels):
+            ref = prev[idx] if level == 0 else omega[parent] + prev[idx] - prev[parent]
+            chosen = so3.nearest_branch(principal[idx], ref)
+            omega[idx] = np.where(usable[idx, None], chosen, ref)
+        return omega
+
+    def _deform_logexp(self, V, strengths):
+        unknown = set(strengths) - {"rotation", "scale", "stretch"}
+        if unknown:
+            raise ValueError(
+                f"unknown strength(s) {sorted(unknown)}; use rotation, scale or stretch"
+            )
+        rot, rot_f = self._strength("rotation", strengths.get("rotation"))
+        sca, sca_f = self._strength("scale", strengths.get("scale"))
+        stre, stre_f = self._strength("stretch", strengths.get("stretch"))
+
+        A, b, usable = self._face_maps(V)
+        nf = self.n_cage_faces
+        omega = np.zeros((nf, 3))
+        Y = np.zeros((nf, 3, 3))
+        if np.any(usable):
+            R, S = polar.decompose(A[usable])
+            Rfull = np.tile(np.eye(3), (nf, 1, 1))
+            Rfull[usable] = R
+            omega = self._consistent_logs(Rfull, usable)
+            Y[usable] = sym.log(S)
+        params = np.concatenate(
+            [omega, Y[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]], b], axis=1)
+        if np.any(usable):
+            weights = self._rest_areas * usable
+            center = weights @ params / weights.sum()
+        else:
+            center = np.zeros(params.shape[1])
+        centred = params - center
+        centred[~usable] = 0.0
+        # One product blends everything: the centred parameters (centring keeps rounding
+        # relative to their spread), the weight totals, per-face strengths, the inverted
+        # share.
+        extra = []
+        strength_rows = []
+        for value, field in ((rot, rot_f), (sca, sca_f), (stre, stre_f)):
+            if field is None:
+                strength_rows.append(value)
+            else:
+                strength_rows.append(13 + len(extra))
+                extra.append(value * field)
+        bad_row = None
+        if not np.all(usable):
+            bad_row = 13 + len(extra)
+            extra.append((~usable).astype(np.float64))
+        M = np.concatenate([centred, np.ones((nf, 1))] + [f[:, None] for f in extra], axis=1)
+        blended = self._blend(M)
+
+        n = self.n_points
+        result = np.empty((n, 3))
+
+        def work(s, e):
+            _logexp_points(blended[:, s:e], center, self._rest_local[:, s:e], self._origin,
+                           strength_rows, result[s:e])
+
+        _map_chunks(work, n, _POINT_BLOCK, 1, None)
+
+        if bad_row is not None:
+            share = blended[bad_row] / blended[12]
+            blend = _smoothstep(share / _FALLBACK_SHARE)
+            hit = np.flatnonzero(blend > 0)
+            bad_faces = int(np.count_nonzero(~usable))
+            if len(hit):
+                delta = (V - self.rest_cage).astype(self._fallback_weights.dtype)
+                fallback = self.rest_points[hit] + self._fallback_weights[hit] @ delta
+                t = blend[hit, None]
+                result[hit] = (1.0 - t) * result[hit] + t * fallback
+            self.last_warnings.append(
+                f"{bad_faces} cage face(s) collapsed or turned inside out; {len(hit)} point(s) "
+                "near them follow the mean value position instead"
+            )
+        self._previous_logs = omega
+        return result
+
+
+# --------------------------------------------------------------------------------------------
+# bind
+
+
+def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_CHUNK,
+         threads=None, progress=None, **options):
+    """Bind points to a closed triangle cage.
+
+    Parameters
+    ----------
+    points : (n, 3) float array, the points to deform (normally inside the cage)
+    cage_vertices : (nv, 3) float array; cage_faces : (nf, 3) int array, a closed manifold
+        with consistent orientation (inward normals are flipped automatically)
+    method : "mvc", "green" or "logexp" (see the module docstring)
+    chunk_size : points evaluated together; memory grows with chunk_size * nf
+    threads : worker threads for the bind (default: up to 2)
+    progress : callable(fraction in [0, 1]) called after each chunk, or None
+    options : method "logexp": ``cutoff=(lo, hi)`` or None, default strengths ``rotation``,
+        ``scale``, ``stretch`` for ``deform``
+
+    Returns
+    -------
+    CageBinding
+
+    Raises ValueError for bad shapes, an open, non-manifold or inconsistently oriented cage,
+    zero-area cage faces, unknown options, and a cage that encloses none of the points.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    unknown = set(options) - set(_BIND_OPTIONS[method])
+    if unknown:
+        valid = ", ".join(_BIND_OPTIONS[method]) or "none"
+        raise ValueError(
+            f"unknown option(s) {sorted(unknown)} for method '{method}' (valid: {valid})"
+        )
+    chunk_size = int(chunk_size)
+    if chunk_size < 1:
+        raise ValueError(f"chunk_size: expected a positive integer, got {chunk_size}")
+    X = _check_points(points)
+    V, F, notes = _check_cage(cage_vertices, cage_faces)
+    cutoff = options.get("cutoff", DEFAULT_CUTOFF)
+    if cutoff is not None:
+        lo, hi = (float(c) for c in cutoff)
+        if not 0.0 <= lo < hi <= 1.0:
+            raise ValueError(f"cutoff: expected 0 <= lo < hi <= 1, got {cutoff!r}")
+        cutoff = (lo, hi)
+
+    center, size = _unit_frame(V)
+    lo_box, hi_box = V.min(axis=0), V.max(axis=0)
+    in_box = np.all((X >= lo_box) & (X <= hi_box), axis=1)
+    if not np.any(in_box):
+        raise ValueError(
+            "the cage encloses none of the points (all lie outside its bounding box); "
+            "move or enlarge the cage around the mesh and bind again"
+        )
+    geo = cage_mvc.CageGeometry((V - center) / size, F)
+    Xu = (X - center) / size
+    n, nv, nf = len(X), len(V), len(F)
+
+    binding = CageBinding(method, X.copy(), V.copy(), F, dict(options))
+    binding.warnings.extend(notes)
+    inside = np.zeros(n, dtype=bool)
+    on_cage = np.zeros(n, dtype=bool)
+
+    if method == "mvc":
+        W = np.empty((nv, n))
+
+        def work(s, e):
+            vertex, _, ins, on = _mvc_chunk(geo, Xu[s:e], vertices=True, shares=False)
+            W[:, s:e] = vertex
+            inside[s:e] = ins
+            on_cage[s:e] = on
+
+        _map_chunks(work, n, chunk_size, threads, progress)
+        binding._vertex_weights = W
+
+    elif method == "green":
+        G = np.empty((nv + nf, n))
+
+        def work(s, e):
+            phi, psi, winding, h, d, on = cage_green.chunk(geo, Xu[s:e])
+            ins = winding > 0.5
+            out = np.flatnonzero(~ins)
+            if len(out):
+                # Continuation through the faces, blended by the mean value face shares.
+                _, shares, _, _ = _mvc_chunk(geo, Xu[s:e][out], vertices=False)
+                alpha = d[:, :, out] * geo.inv_height[:, :, None] * shares[:, None, :]
+                phi[:, out] += geo.scatter @ alpha.reshape(3 * nf, -1)
+                psi[:, out] -= shares * h[:, out]
+            G[:nv, s:e] = phi
+            G[nv:, s:e] = psi * size
+            inside[s:e] = ins
+            on_cage[s:e] = on.any(axis=0)
+
+        _map_chunks(work, n, chunk_size, threads, progress)
+        binding._green = G
+
+    else:
+        blocks = {}
+        WF = np.empty((n, nv), dtype=np.float32)
+
+        def work(s, e):
+            vertex, shares, ins, on = _mvc_chunk(geo, Xu[s:e], vertices=True)
+            blocks[s] = csr_matrix(_localise(shares, cutoff).T)
+            WF[s:e] = vertex.T
+            inside[s:e] = ins
+            on_cage[s:e] = on
+
+        _map_chunks(work, n, chunk_size, threads, progress)
+        _store_face_weights(binding, [blocks[s] for s in sorted(blocks)], threads)
+        binding._fallback_weights = WF
+        _prepare_logexp(binding, geo, center, size)
+        for name in ("rotation", "scale", "stretch"):
+            binding._strength(name, None)  # refuse bad defaults now, not at the first frame
+
+    binding.outside = ~inside
+    binding.on_cage = on_cage
+    n_out = int(np.count_nonzero(~inside))
+    if n_out == n:
+        raise ValueError(
+            f"the cage encloses none of the {n} points; move or enlarge the cage around the "
+            "mesh and bind again"
+        )
+    if n_out:
+        binding.warnings.append(
+            f"{n_out} of {n} point(s) lie outside the cage; they follow it by extrapolation"
+        )
+    return binding
+
+
+def _store_face_weights(binding, blocks, threads):
+    """Keep the log-exp weights as CSR row blocks (one per thread of the frame product) when
+    sparse enough, else as one dense array. ``blocks``: the per-chunk CSR blocks in order."""
+    n = sum(b.shape[0] for b in blocks)
+    nf = blocks[0].shape[1]
+    if sum(b.nnz for b in blocks) > _SPARSE_DENSITY * n * nf:
+        binding._face_weights = np.concatenate([b.toarray() for b in blocks])
+        return
+    if threads is None:
+        threads = min(2, os.cpu_count() or 1)
+    groups, start, rows = [], 0, 0
+    target = -(-n // max(1, threads))
+    current = []
+    for b in blocks:
+        current.append(b)
+        rows += b.shape[0]
+        if rows >= target:
+            groups.append((start, current))
+            start, rows, current = start + rows, 0, []
+    if current:
+        groups.append((start, current))
+    parts = []
+    for first, members in groups:
+        block = sp_vstack(members, format="csr")
+        block.indices = block.indices.astype(np.int32, copy=False)
+        block.indptr = block.indptr.astype(np.int32, copy=False)
+        parts.append((first, block))
+    binding._face_weights = parts
+
+
+def _prepare_logexp(binding, geo, center, size):
+    """Rest frames, reference points for the inversion test and the face tree."""
+    V, F = binding.rest_cage, binding.faces
+    binding._rest_frames_inv = np.linalg.inv(mesh.frames(V, F))
+    binding._rest_areas = mesh.face_areas(V, F)
+    binding._rest_centroids = V[F].mean(axis=1)
+    binding._origin = binding._rest_areas @ binding._rest_centroids / binding._rest_areas.sum()
+    binding._rest_local = np.ascontiguousarray((binding.rest_points - binding._origin).T)
+    normals = mesh.face_normals(V, F)
+    depth = _REFERENCE_DEPTH * np.sqrt(2.0 * binding._rest_areas)
+    reference = binding._rest_centroids - depth[:, None] * normals
+    ref_w, _, _, _ = _mvc_chunk(geo, (reference - center) / size, vertices=True,
+                                shares=False)
+    binding._reference_weights = ref_w.T
+    binding._previous_logs = np.zeros((len(F), 3))
+    binding._tree_levels = _face_tree(F, binding._rest_areas)
+
+
+def _face_tree(F, areas):
+    """Breadth-first levels of a spanning forest of the face adjacency: a list of
+    (faces, parents) per depth, roots (the largest face of each component) first."""
+    nf = len(F)
+    pairs = mesh.face_adjacency(F)
+    graph = csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(nf, nf))
+    count, labels = csgraph.connected_components(graph, directed=False)
+    depth = np.full(nf, -1)
+    parent = np.full(nf, -1)
+    for c in range(count):
+        members = np.flatnonzero(labels == c)
+        root = members[np.argmax(areas[members])]
+        order, pred = csgraph.breadth_first_order(graph, root, directed=False,
+                                                  return_predecessors=True)
+        depth[root] = 0
+        for f in order[1:]:
+            parent[f] = pred[f]
+            depth[f] = depth[pred[f]] + 1
+    levels = []
+    for k in range(depth.max() + 1):
+        idx = np.flatnonzero(depth == k)
+        levels.append((idx, parent[idx]))
+    return levels
