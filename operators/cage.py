@@ -145,10 +145,9 @@ class LOGEXP_OT_cage_bake(bpy.types.Operator):
             binding = cage_live.get_binding(obj)
             path = live.bake_point_cache(context, obj,
                                          lambda: cage_live.evaluate(obj, binding),
-                                         s.frame_start, s.frame_end, s.cache_path)
+                                         s.frame_start, s.frame_end, s.cache_path, "cage")
         except (ValueError, OSError) as err:
             return _cancel(self, err)
-        s.created_basis = False
         unbind(obj)
         self.report({"INFO"}, f"Baked frames {s.frame_start}-{s.frame_end} to {path} and "
                     "added a Mesh Cache modifier")

@@ -187,8 +187,7 @@ def _run_morph(args):
         if args.bake == "pointcache":
             if not args.frames:
                 return _fail("--bake pointcache needs --frames START:END")
-            cache = args.cache or "//" + bpy.path.clean_name(f"{obj.name}_morph") + ".pc2"
-            s.cache_path = cache
+            s.cache_path = args.cache or ""
             _call(bpy.ops.logexp.morph_bake, override, target="POINTCACHE")
         elif args.bake == "inbetweens":
             s.inbetweens = args.inbetweens
@@ -238,7 +237,7 @@ def _run_edit(args):
         output = os.path.abspath(args.output)
         bpy.ops.wm.save_as_mainfile(filepath=output)
         if args.bake == "pointcache":
-            s.cache_path = args.cache or "//" + bpy.path.clean_name(f"{obj.name}_edit") + ".pc2"
+            s.cache_path = args.cache or ""
             _call(bpy.ops.logexp.edit_bake, override)
     except RuntimeError as err:
         return _fail(str(err).removeprefix("Error: ").strip())
@@ -277,7 +276,7 @@ def _run_cage(args):
         output = os.path.abspath(args.output)
         bpy.ops.wm.save_as_mainfile(filepath=output)
         if args.bake == "pointcache":
-            s.cache_path = args.cache or "//" + bpy.path.clean_name(f"{obj.name}_cage") + ".pc2"
+            s.cache_path = args.cache or ""
             _call(bpy.ops.logexp.cage_bake, override)
     except RuntimeError as err:
         return _fail(str(err).removeprefix("Error: ").strip())

@@ -144,10 +144,9 @@ class LOGEXP_OT_edit_bake(bpy.types.Operator):
         try:
             plan = edit_live.get_plan(obj)
             path = live.bake_point_cache(context, obj, lambda: edit_live.evaluate(obj, plan),
-                                         s.frame_start, s.frame_end, s.cache_path)
+                                         s.frame_start, s.frame_end, s.cache_path, "edit")
         except (ValueError, OSError) as err:
             return _cancel(self, err)
-        s.created_basis = False
         unbind(obj)
         self.report({"INFO"}, f"Baked frames {s.frame_start}-{s.frame_end} to {path} and "
                     "added a Mesh Cache modifier")

@@ -175,23 +175,34 @@ def check_cache_path(path):
     return absolute
 
 
-def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path):
+def default_cache_path(obj, tool):
+    """``//<object>_<tool>.pc2``: next to the .blend, one file per object and tool."""
+    return "//" + bpy.path.clean_name(f"{obj.name}_{tool}") + ".pc2"
+
+
+def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path, tool):
     """Write ``evaluate()`` at every frame of the range into a PC2 file and add a Mesh Cache
-    modifier that plays it. ``evaluate`` is called after ``frame_set`` of each frame."""
+    modifier that plays it. ``evaluate`` is called after ``frame_set`` of each frame; the live
+    handlers are paused meanwhile (each frame is solved once). An empty ``path`` means
+    ``default_cache_path``. Returns the absolute path written."""
+    global _busy
     if frame_end < frame_start:
         raise ValueError(f"End frame ({frame_end}) comes before start frame ({frame_start})")
+    path = path or default_cache_path(obj, tool)
     absolute = check_cache_path(path)
     scene = context.scene
     wm = context.window_manager
     current = (scene.frame_current, scene.frame_subframe)
     frames = np.empty((frame_end - frame_start + 1, len(obj.data.vertices), 3))
     wm.progress_begin(0, len(frames))
+    _busy = True
     try:
         for i, frame in enumerate(range(frame_start, frame_end + 1)):
             scene.frame_set(frame)
             frames[i] = evaluate()
             wm.progress_update(i + 1)
     finally:
+        _busy = False
         wm.progress_end()
         scene.frame_set(current[0], subframe=current[1])
     pointcache.write_pc2(absolute, frames, start=frame_start, rate=1.0)

@@ -237,7 +237,7 @@ def bake_point_cache(context, obj, plan):
     settings = obj.logexp_morph
     absolute = live.bake_point_cache(context, obj, lambda: morph_live.evaluate(obj, plan),
                                      settings.frame_start, settings.frame_end,
-                                     settings.cache_path)
+                                     settings.cache_path, "morph")
     keys = obj.data.shape_keys
     names = (settings.source_key, settings.target_key)
     unbind(obj)

@@ -71,9 +71,10 @@ class LOGEXP_PG_morph(bpy.types.PropertyGroup):
                             description="Number of in-between shape keys to bake")
     frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
     frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
-    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="//morph.pc2",
+    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
                                options={"PATH_SUPPORTS_BLEND_RELATIVE"},
-                               description="Point cache (.pc2) written by Bake Point Cache")
+                               description="Point cache (.pc2) written by Bake Point Cache; empty: "
+                               "//<object>_<tool>.pc2 next to the .blend")
     # Bind state, saved with the file so the morph resumes after reload.
     bound: BoolProperty(default=False)
     result_key: StringProperty(default="")
@@ -111,9 +112,10 @@ class LOGEXP_PG_edit(bpy.types.PropertyGroup):
     ])
     frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
     frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
-    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="//edit.pc2",
+    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
                                options={"PATH_SUPPORTS_BLEND_RELATIVE"},
-                               description="Point cache (.pc2) written by Bake Point Cache")
+                               description="Point cache (.pc2) written by Bake Point Cache; empty: "
+                               "//<object>_<tool>.pc2 next to the .blend")
     bound: BoolProperty(default=False)
     result_key: StringProperty(default="")
     signature: StringProperty(default="")
@@ -156,9 +158,10 @@ class LOGEXP_PG_cage(bpy.types.PropertyGroup):
     stretch_group: _region("stretch")
     frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
     frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
-    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="//cage.pc2",
+    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
                                options={"PATH_SUPPORTS_BLEND_RELATIVE"},
-                               description="Point cache (.pc2) written by Bake Point Cache")
+                               description="Point cache (.pc2) written by Bake Point Cache; empty: "
+                               "//<object>_<tool>.pc2 next to the .blend")
     bound: BoolProperty(default=False)
     result_key: StringProperty(default="")
     signature: StringProperty(default="")

@@ -326,3 +326,41 @@ result = {"files": sorted(os.listdir(params["out"])), "lock": scene.render.use_l
     # The top cap (flat in xy at rest) turned 90 deg about x with its control: now flat in xz.
     spread = np.array(out["spread"])
     assert spread[2] > 0.35 and spread[1] < 0.05
+
+
+def test_default_cache_files_are_per_object(blender, tmp_path):
+    """Two bars baked with the default cache path get a file each and play their own motion."""
+    code = SETUP + """
+bars = []
+for i, turn in enumerate((90, -90)):
+    obj, X, groups = make_bar(f"Bar{i}")
+    obj.location.x = 3.0 * i
+    ctrl = control(f"Ctrl{i}", location=(3.0 * i, 0.0, 4.0))
+    setup_edit(obj, [("Top", ctrl)])
+    ctrl.keyframe_insert("rotation_euler", frame=1)
+    ctrl.rotation_euler = (math.radians(turn), 0, 0); ctrl.keyframe_insert("rotation_euler", frame=3)
+    bars.append(obj)
+bpy.ops.wm.save_as_mainfile(filepath=params["path"])
+live = {}
+for obj in bars:
+    bpy.context.scene.frame_set(3)
+    live[obj.name] = evaluated(obj)
+for obj in bars:
+    s = obj.logexp_edit
+    s.frame_start, s.frame_end = 1, 3
+    select_only(obj)
+    ret, msg = run_op(bpy.ops.logexp.edit_bake)
+    assert ret == ["FINISHED"], msg
+addon_utils.disable(ADDON_MODULE)
+bpy.context.scene.frame_set(3)
+baked = {obj.name: evaluated(obj) for obj in bars}
+result = {"files": sorted(f for f in os.listdir(os.path.dirname(params["path"]))
+                          if f.endswith(".pc2")),
+          "live": live, "baked": baked,
+          "keys": [obj.data.shape_keys is None for obj in bars]}
+"""
+    out = blender.run(code, path=str(tmp_path / "two.blend"))
+    assert out["files"] == ["Bar0_edit.pc2", "Bar1_edit.pc2"]
+    for name in ("Bar0", "Bar1"):
+        np.testing.assert_allclose(out["baked"][name], out["live"][name], atol=1e-5)
+    assert out["keys"] == [True, True]  # the Basis the edit had to add is gone again
