@@ -2,12 +2,13 @@
 
     .venv/bin/python scripts/bench.py [--only NAME] [--timeout SECONDS]
 
-The modules are scripts/bench_morph.py (always) and scripts/bench_poisson.py and
-scripts/bench_cage.py when they exist. Each exposes ``run() -> {metric name: number}`` and
-prints its own table; it may also define ``GOALS = {metric: (op, value)}`` (op one of <=, <,
->=, >; value a number or another metric's name; a list of such pairs for several goals) and
-``BASELINES = {metric: other metric or list of them}``, which take precedence over the goals
-the issues name (``KNOWN_GOALS`` and ``KNOWN_BASELINES`` below).
+The modules are scripts/bench_morph.py (always) and scripts/bench_poisson.py,
+scripts/bench_edit_blender.py and scripts/bench_cage.py when they exist. Each exposes
+``run() -> {metric name: number}`` and prints its own table; it may also define
+``GOALS = {metric: (op, value)}`` (op one of <=, <, >=, >; value a number or another metric's
+name; a list of such pairs for several goals) and ``BASELINES = {metric: other metric or list
+of them}``, which take precedence over the goals the issues name (``KNOWN_GOALS`` and
+``KNOWN_BASELINES`` below).
 
 Every module runs in a fresh interpreter (``bench.py --child NAME``) so that one module's
 imports, threads and heap do not colour another's timings or memory figures; they run one
@@ -46,7 +47,7 @@ RESULTS_FILE = os.path.join(BENCH_DIR, "results.json")
 RUN_FILE = os.path.join(BENCH_DIR, "run.json")
 
 REQUIRED = "bench_morph"
-MODULES = (REQUIRED, "bench_poisson", "bench_cage")
+MODULES = (REQUIRED, "bench_poisson", "bench_edit_blender", "bench_cage")
 DEFAULT_TIMEOUT = 1800.0  # seconds per module
 OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS",
                       "OMP_NUM_THREADS")
@@ -59,6 +60,7 @@ KNOWN_GOALS = {
     "morph_prepare_peak_mb_100k": [("<=", 500.0)],
     "edit_update_ms_100k": [("<=", 33.0)],
     "edit_bind_s_100k": [("<=", 3.0)],
+    "edit_stretch_p95": [("<", "laplacian_deform_stretch_p95")],
     "cage_bind_s_100k": [("<=", 10.0), ("<", "meshdeform_bind_s_100k")],
     "cage_frame_ms_100k": [("<=", 15.0)],
     "cage_logexp_frame_ms_100k": [("<=", 50.0)],
@@ -68,6 +70,8 @@ KNOWN_BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
     "morph_blender_frame_ms_100k": ["linear_blender_frame_ms_100k"],
     "edit_update_ms_100k": ["laplacian_deform_ms_100k", "igl_arap_solve_ms_100k"],
+    "edit_blender_update_ms_100k": ["laplacian_deform_ms_100k", "edit_update_ms_100k"],
+    "edit_stretch_p95": ["laplacian_deform_stretch_p95"],
     "cage_bind_s_100k": ["meshdeform_bind_s_100k"],
     "cage_frame_ms_100k": ["meshdeform_frame_ms_100k"],
     "cage_logexp_frame_ms_100k": ["meshdeform_frame_ms_100k"],

@@ -10,7 +10,11 @@ Writes into the output folder (default <repo>/out/demo):
 - logexp_demo.blend: the four scenes (keys, onion-skin copies, trails, labels); it only holds
   keys and static geometry, so it opens and plays in Blender without the extension;
 - core_figures.txt / core_figures.json: round-trip errors, agreement with scipy.linalg.expm
-  and throughput of the pure-numpy core.
+  and throughput of the pure-numpy core;
+- edit_bend_twist.png, edit_figures.json, logexp_edit_demo.blend and its point caches
+  logexp_edit_*.pc2 (scripts/demo_edit.py): a bar bent 90 deg and twisted 180 and 360 deg by
+  one handle, LogExp Edit beside Blender's Laplacian Deform and the linear blend, with the
+  per-face stretch of each; the LogExp bars are baked, so the file plays without the extension.
 
 The extension is imported from this source tree (no install): a temporary folder on sys.path
 holds a link named after the add-on's package that points at the repository root.
@@ -35,6 +39,7 @@ PACKAGE = "logexp_deform"
 DOCS_PICTURES = {  # rendered picture -> README copy in docs/
     "inbetween_euler_wobble.png": "inbetween.png",
     "inbetween_spin_travel.png": "inbetween_screw.png",
+    "edit_bend_twist.png": "edit.png",
 }
 
 
@@ -820,6 +825,10 @@ def _run(args, addon, out_dir):
     import demo_morph  # shape-key morphs: their own scenes, .blend and morph_figures.json
 
     written += demo_morph.run(out_dir, only=args.only, check=not args.skip_check, core=core)
+
+    import demo_edit  # Poisson editing beside Laplacian Deform: its own scene, .blend, caches
+
+    written += demo_edit.run(out_dir, only=args.only, check=not args.skip_check, core=core)
 
     if not args.skip_figures:
         fig = core_figures(core)
