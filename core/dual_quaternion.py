@@ -78,7 +78,7 @@ def power(dq, t):
     """
     dq = normalize(dq)
     t = _checks.scalar_batch(t, "t")
-    real, dual = dq[..., 0, :], dq[..., 1, :]
+    real = dq[..., 0, :]
     v = real[..., 1:]
     s = np.linalg.norm(v, axis=-1)
     half = np.arctan2(s, real[..., 0])

@@ -15,28 +15,7 @@ TOOL = "cage"
 RESULT_KEY = "LogExp Cage"
 METHOD = {"MVC": "mvc", "GREEN": "green", "LOGEXP": "logexp"}
 
-_bindings = {}  # Object.name_full -> (binding key, binding)
-_status = {}
 _rest_cages = {}  # Object.name_full -> (rest cage vertices, cage faces) of the last Bind
-
-
-def status(obj):
-    return _status.get(obj.name_full, "")
-
-
-def notes(obj):
-    hit = _bindings.get(obj.name_full)
-    return list(getattr(hit[1], "warnings", [])) if hit else []
-
-
-def forget(obj=None):
-    if obj is None:
-        _bindings.clear()
-        _status.clear()
-    else:
-        _bindings.pop(obj.name_full, None)
-        _status.pop(obj.name_full, None)
-        live.invalidate(TOOL, obj)
 
 
 def check_object(obj):
@@ -93,20 +72,18 @@ def build_binding(obj, rest_cage=None, progress=None):
 
 
 def remember(obj, binding, rest_cage):
-    _bindings[obj.name_full] = (binding_key(obj), binding)
+    runtime.remember(obj, binding)
     _rest_cages[obj.name_full] = rest_cage
     s = obj.logexp_cage
     # ID properties (saved with the file): the binding is rebuilt from them after a reload.
     s["rest_cage"] = np.asarray(rest_cage[0], dtype=np.float64).reshape(-1).tolist()
     s["rest_faces"] = np.asarray(rest_cage[1], dtype=np.int64).reshape(-1).tolist()
-    live.invalidate(TOOL, obj)
 
 
 def get_binding(obj):
-    key = binding_key(obj)
-    hit = _bindings.get(obj.name_full)
-    if hit is not None and hit[0] == key:
-        return hit[1]
+    binding = runtime.cached(obj)
+    if binding is not None:
+        return binding
     s = obj.logexp_cage
     if bridge.topology_text(obj.data) != s.signature:
         raise ValueError(f'The mesh of "{obj.name}" changed since Bind (vertices or faces '
@@ -119,7 +96,7 @@ def get_binding(obj):
         F = np.array(s["rest_faces"], dtype=np.int64).reshape(-1, 3)
         rest = (V, F)
     binding = build_binding(obj, rest)
-    _bindings[obj.name_full] = (key, binding)
+    runtime.remember(obj, binding)
     _rest_cages[obj.name_full] = rest
     return binding
 
@@ -144,6 +121,7 @@ def strengths(obj, n_cage):
 
 
 def evaluate(obj, binding=None):
+    check_object(obj)
     binding = binding or get_binding(obj)
     s = obj.logexp_cage
     V_cage, F_cage = current_cage(obj)
@@ -157,41 +135,15 @@ def evaluate(obj, binding=None):
 
 
 def inputs(obj):
+    check_object(obj)  # a deleted cage has no inputs: say so
     s = obj.logexp_cage
     V_cage, _ = current_cage(obj)
     return (V_cage, s.method, s.rotation_strength, s.scale_strength, s.stretch_strength,
             s.rotation_group, s.scale_group, s.stretch_group)
 
 
-def apply(obj):
-    s = obj.logexp_cage
-    keys = obj.data.shape_keys
-    block = keys.key_blocks.get(s.result_key or RESULT_KEY) if keys else None
-    if block is None:
-        _status[obj.name_full] = "The result shape key was removed: press Bind again"
-        return False
-    try:
-        check_object(obj)
-        hit = _bindings.get(obj.name_full)
-        if hit is not None and hit[0] == binding_key(obj) and \
-                live.unchanged(TOOL, obj, inputs(obj)):
-            return False
-        X = evaluate(obj)
-    except ValueError as err:
-        _status[obj.name_full] = str(err)
-        live.invalidate(TOOL, obj)
-        return False
-    bridge.set_shape_key_positions(block, X)
-    warnings = getattr(get_binding(obj), "last_warnings", None)
-    if warnings:
-        _status[obj.name_full] = "; ".join(warnings)
-    else:
-        _status.pop(obj.name_full, None)
-    return True
-
-
-def bound_objects(scene):
-    return [o for o in scene.objects if o.type == "MESH" and o.logexp_cage.bound]
+def _note(obj):
+    return "; ".join(getattr(get_binding(obj), "last_warnings", None) or [])
 
 
 def watched(obj):
@@ -199,26 +151,20 @@ def watched(obj):
     return {cage.name} if cage is not None else set()
 
 
+runtime = live.Runtime(TOOL, "logexp_cage", RESULT_KEY, binding_key, inputs,
+                       lambda obj: evaluate(obj), watched, note=_note)
+status, notes, forget, apply, unbind = (runtime.status, runtime.notes, runtime.forget,
+                                        runtime.apply, runtime.unbind)
+
+
 def on_setting_changed(self, context):
-    obj = self.id_data
-    if isinstance(obj, bpy.types.Object) and obj.type == "MESH" and obj.logexp_cage.bound:
-        apply(obj)
-
-
-class _Tool:
-    bound_objects = staticmethod(bound_objects)
-    apply = staticmethod(apply)
-    watched = staticmethod(watched)
-    forget = staticmethod(forget)
-
-
-tool = _Tool()
+    runtime.on_setting_changed(self, context)
 
 
 def register():
-    live.register_tool(tool)
+    live.register_tool(runtime)
 
 
 def unregister():
-    live.unregister_tool(tool)
-    forget()
+    live.unregister_tool(runtime)
+    runtime.forget()

@@ -2,41 +2,7 @@
 
 import bpy
 
-from . import bridge, edit_live, live
-
-
-def _active_mesh(cls, context):
-    obj = context.active_object
-    if obj is None or obj.type != "MESH":
-        cls.poll_message_set("Select the mesh object to edit")
-        return None
-    if obj.mode == "EDIT":
-        cls.poll_message_set("Leave Edit Mode first")
-        return None
-    return obj
-
-
-def _bound(cls, context):
-    obj = _active_mesh(cls, context)
-    if obj is not None and not obj.logexp_edit.bound:
-        cls.poll_message_set("Bind the edit first")
-        return None
-    return obj
-
-
-def _cancel(op, err):
-    op.report({"ERROR"}, str(err))
-    return {"CANCELLED"}
-
-
-def unbind(obj):
-    s = obj.logexp_edit
-    live.remove_result_key(obj, s.result_key or edit_live.RESULT_KEY,
-                           remove_basis=s.created_basis)
-    s.bound = False
-    s.result_key = ""
-    s.created_basis = False
-    edit_live.forget(obj)
+from . import bridge, common, edit_live, live
 
 
 class LOGEXP_OT_edit_bind(bpy.types.Operator):
@@ -49,7 +15,7 @@ class LOGEXP_OT_edit_bind(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return _active_mesh(cls, context) is not None
+        return common.active_mesh(cls, context) is not None
 
     def execute(self, context):
         obj = context.active_object
@@ -57,11 +23,11 @@ class LOGEXP_OT_edit_bind(bpy.types.Operator):
         try:
             edit_live.check_object(obj)
             if s.bound:
-                unbind(obj)
+                edit_live.unbind(obj)
             edit_live.forget(obj)
             plan = edit_live.build_plan(obj)
         except ValueError as err:
-            return _cancel(self, err)
+            return common.cancel(self, err)
         block, created = live.result_key(obj, edit_live.RESULT_KEY)
         s.result_key = block.name
         s.created_basis = created
@@ -82,113 +48,20 @@ class LOGEXP_OT_edit_bind(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LOGEXP_OT_edit_unbind(bpy.types.Operator):
-    """Remove the live edit and its result shape key; the mesh returns to its rest shape"""
-
-    bl_idname = "logexp.edit_unbind"
-    bl_label = "Unbind Edit"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return _bound(cls, context) is not None
-
-    def execute(self, context):
-        unbind(context.active_object)
-        return {"FINISHED"}
-
-
-class LOGEXP_OT_edit_apply(bpy.types.Operator):
-    """Keep the current edit as an ordinary shape key and unbind"""
-
-    bl_idname = "logexp.edit_apply"
-    bl_label = "Apply as Shape Key"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return _bound(cls, context) is not None
-
-    def execute(self, context):
-        obj = context.active_object
-        try:
-            X = edit_live.evaluate(obj)
-        except ValueError as err:
-            return _cancel(self, err)
-        s = obj.logexp_edit
-        s.created_basis = False  # the basis now carries a real key: keep it
-        unbind(obj)
-        block = obj.shape_key_add(name="LogExp Edit Applied", from_mix=False)
-        block.relative_key = obj.data.shape_keys.reference_key
-        bridge.set_shape_key_positions(block, X)
-        block.value = 1.0
-        self.report({"INFO"}, f'Applied the edit as shape key "{block.name}"')
-        return {"FINISHED"}
-
-
-class LOGEXP_OT_edit_bake(bpy.types.Operator):
-    """Bake the animated edit to a point cache played by a Mesh Cache modifier, so it renders
-    without this extension"""
-
-    bl_idname = "logexp.edit_bake"
-    bl_label = "Bake Point Cache"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return _bound(cls, context) is not None
-
-    def execute(self, context):
-        obj = context.active_object
-        s = obj.logexp_edit
-        try:
-            plan = edit_live.get_plan(obj)
-            path = live.bake_point_cache(context, obj, lambda: edit_live.evaluate(obj, plan),
-                                         s.frame_start, s.frame_end, s.cache_path, "edit")
-        except (ValueError, OSError) as err:
-            return _cancel(self, err)
-        unbind(obj)
-        self.report({"INFO"}, f"Baked frames {s.frame_start}-{s.frame_end} to {path} and "
-                    "added a Mesh Cache modifier")
-        return {"FINISHED"}
-
-
-class LOGEXP_OT_edit_handle_add(bpy.types.Operator):
-    """Add a handle: a vertex group moved by a control object"""
-
-    bl_idname = "logexp.edit_handle_add"
-    bl_label = "Add Handle"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return _active_mesh(cls, context) is not None
-
-    def execute(self, context):
-        s = context.active_object.logexp_edit
-        s.handles.add()
-        s.handle_index = len(s.handles) - 1
-        return {"FINISHED"}
-
-
-class LOGEXP_OT_edit_handle_remove(bpy.types.Operator):
-    """Remove the selected handle"""
-
-    bl_idname = "logexp.edit_handle_remove"
-    bl_label = "Remove Handle"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        obj = _active_mesh(cls, context)
-        return obj is not None and len(obj.logexp_edit.handles) > 0
-
-    def execute(self, context):
-        s = context.active_object.logexp_edit
-        s.handles.remove(s.handle_index)
-        s.handle_index = max(0, s.handle_index - 1)
-        return {"FINISHED"}
-
+LOGEXP_OT_edit_unbind = common.unbind_operator(
+    "logexp.edit_unbind", "Unbind Edit",
+    "Remove the live edit and its result shape key; the mesh returns to its rest shape",
+    edit_live.runtime)
+LOGEXP_OT_edit_apply = common.apply_operator(
+    "logexp.edit_apply", "Apply as Shape Key",
+    "Keep the current edit as an ordinary shape key and unbind",
+    edit_live.runtime, edit_live.evaluate, "LogExp Edit Applied")
+LOGEXP_OT_edit_bake = common.bake_operator(
+    "logexp.edit_bake", "Bake Point Cache",
+    "Bake the animated edit to a point cache played by a Mesh Cache modifier, so it renders "
+    "without this extension", edit_live.runtime, edit_live.get_plan, edit_live.evaluate)
+LOGEXP_OT_edit_handle_add, LOGEXP_OT_edit_handle_remove = common.list_operators(
+    "edit_handle", "logexp_edit", "handles", "handle_index", "Handle")
 
 classes = (LOGEXP_OT_edit_bind, LOGEXP_OT_edit_unbind, LOGEXP_OT_edit_apply,
            LOGEXP_OT_edit_bake, LOGEXP_OT_edit_handle_add, LOGEXP_OT_edit_handle_remove)

@@ -21,29 +21,6 @@ TOOL = "edit"
 RESULT_KEY = "LogExp Edit"
 BLEND = {"LOGEXP": "logexp", "LINEAR": "linear"}
 
-_plans = {}  # Object.name_full -> (plan key, plan)
-_status = {}
-
-
-def status(obj):
-    return _status.get(obj.name_full, "")
-
-
-def notes(obj):
-    hit = _plans.get(obj.name_full)
-    return list(hit[1].warnings) if hit else []
-
-
-def forget(obj=None):
-    if obj is None:
-        _plans.clear()
-        _status.clear()
-    else:
-        _plans.pop(obj.name_full, None)
-        _status.pop(obj.name_full, None)
-        live.invalidate(TOOL, obj)
-
-
 def check_object(obj):
     if obj is None:
         raise ValueError("Select a mesh object to edit")
@@ -105,21 +82,15 @@ def build_plan(obj):
                         blend=BLEND[s.blend])
 
 
-def remember(obj, plan):
-    _plans[obj.name_full] = (plan_key(obj), plan)
-    live.invalidate(TOOL, obj)
-
-
 def get_plan(obj):
-    key = plan_key(obj)
-    hit = _plans.get(obj.name_full)
-    if hit is not None and hit[0] == key:
-        return hit[1]
+    plan = runtime.cached(obj)
+    if plan is not None:
+        return plan
     if bridge.topology_text(obj.data) != obj.logexp_edit.signature:
         raise ValueError(f'The mesh of "{obj.name}" changed since Bind (vertices or faces '
                          "added or removed): press Bind again")
     plan = build_plan(obj)
-    remember(obj, plan)
+    runtime.remember(obj, plan)
     return plan
 
 
@@ -191,55 +162,24 @@ def evaluate(obj, plan=None):
     return X
 
 
-def apply(obj):
-    s = obj.logexp_edit
-    keys = obj.data.shape_keys
-    block = keys.key_blocks.get(s.result_key or RESULT_KEY) if keys else None
-    if block is None:
-        _status[obj.name_full] = "The result shape key was removed: press Bind again"
-        return False
-    hit = _plans.get(obj.name_full)
-    if hit is not None and hit[0] == plan_key(obj) and live.unchanged(TOOL, obj, inputs(obj)):
-        return False
-    try:
-        X = evaluate(obj)
-    except ValueError as err:
-        _status[obj.name_full] = str(err)
-        live.invalidate(TOOL, obj)
-        return False
-    bridge.set_shape_key_positions(block, X)
-    _status.pop(obj.name_full, None)
-    return True
-
-
-def bound_objects(scene):
-    return [o for o in scene.objects if o.type == "MESH" and o.logexp_edit.bound]
-
-
 def watched(obj):
     return {h.control.name for h in obj.logexp_edit.handles if h.control is not None}
 
 
+runtime = live.Runtime(TOOL, "logexp_edit", RESULT_KEY, plan_key, inputs,
+                       lambda obj: evaluate(obj), watched)
+status, notes, forget, remember = runtime.status, runtime.notes, runtime.forget, runtime.remember
+apply, unbind = runtime.apply, runtime.unbind
+
+
 def on_setting_changed(self, context):
-    obj = self.id_data
-    if isinstance(obj, bpy.types.Object) and obj.type == "MESH" and obj.logexp_edit.bound:
-        apply(obj)
-
-
-class _Tool:
-    bound_objects = staticmethod(bound_objects)
-    apply = staticmethod(apply)
-    watched = staticmethod(watched)
-    forget = staticmethod(forget)
-
-
-tool = _Tool()
+    runtime.on_setting_changed(self, context)
 
 
 def register():
-    live.register_tool(tool)
+    live.register_tool(runtime)
 
 
 def unregister():
-    live.unregister_tool(tool)
-    forget()
+    live.unregister_tool(runtime)
+    runtime.forget()

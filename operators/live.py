@@ -208,3 +208,104 @@ def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path, tool)
     pointcache.write_pc2(absolute, frames, start=frame_start, rate=1.0)
     bridge.add_mesh_cache(obj, path, frame_start)
     return absolute
+
+
+class Runtime:
+    """What each live tool keeps per object: its cached plan, a message for the panel, and
+    the shared apply step (look up the result key, skip unchanged inputs, evaluate, write).
+
+    ``tool`` names the tool (``"edit"``), ``attr`` its settings on Object (``"logexp_edit"``),
+    ``result_name`` its result shape key. The tool supplies ``plan_key(obj)`` (what the plan
+    depends on), ``inputs(obj)`` (what a frame depends on besides the plan), ``evaluate(obj)``
+    (positions), ``watched(obj)`` (objects whose change re-evaluates ``obj``) and optionally
+    ``note(obj)``, a message to show after a good frame (e.g. fallbacks the core reported).
+    """
+
+    def __init__(self, tool, attr, result_name, plan_key, inputs, evaluate, watched,
+                 note=None):
+        self.tool, self.attr, self.result_name = tool, attr, result_name
+        self._plan_key, self._inputs, self._evaluate = plan_key, inputs, evaluate
+        self.watched = watched
+        self._note = note  # obj -> message worth showing after a good frame, or ""
+        self._plans = {}
+        self._status = {}
+
+    def settings(self, obj):
+        return getattr(obj, self.attr)
+
+    def status(self, obj):
+        """Why the last evaluation was skipped, or ""."""
+        return self._status.get(obj.name_full, "")
+
+    def set_status(self, obj, message):
+        if message:
+            self._status[obj.name_full] = message
+        else:
+            self._status.pop(obj.name_full, None)
+
+    def notes(self, obj):
+        """The bound plan's warnings (e.g. faces left out), or []."""
+        hit = self._plans.get(obj.name_full)
+        return list(getattr(hit[1], "warnings", [])) if hit else []
+
+    def forget(self, obj=None):
+        if obj is None:
+            self._plans.clear()
+            self._status.clear()
+        else:
+            self._plans.pop(obj.name_full, None)
+            self._status.pop(obj.name_full, None)
+            invalidate(self.tool, obj)
+
+    def remember(self, obj, plan):
+        self._plans[obj.name_full] = (self._plan_key(obj), plan)
+        invalidate(self.tool, obj)
+
+    def cached(self, obj):
+        """The cached plan if it still fits the object's settings and topology, else None."""
+        hit = self._plans.get(obj.name_full)
+        return hit[1] if hit is not None and hit[0] == self._plan_key(obj) else None
+
+    def bound_objects(self, scene):
+        return [o for o in scene.objects if o.type == "MESH" and self.settings(o).bound]
+
+    def apply(self, obj):
+        """Evaluate a bound object into its result key; returns False when skipped."""
+        s = self.settings(obj)
+        keys = obj.data.shape_keys
+        block = keys.key_blocks.get(s.result_key or self.result_name) if keys else None
+        if block is None:
+            self._status[obj.name_full] = "The result shape key was removed: press Bind again"
+            return False
+        if len(obj.data.vertices) != len(block.points):
+            self._status[obj.name_full] = "The mesh changed since Bind: press Bind again"
+            return False
+        try:
+            if self.cached(obj) is not None and unchanged(self.tool, obj, self._inputs(obj)):
+                return False  # same plan, same inputs: the key already holds this result
+            X = self._evaluate(obj)
+        except ValueError as err:
+            self._status[obj.name_full] = str(err)
+            invalidate(self.tool, obj)
+            return False
+        bridge.set_shape_key_positions(block, X)
+        self.set_status(obj, self._note(obj) if self._note else "")
+        return True
+
+    def on_setting_changed(self, settings, context):
+        """``update=`` callback of a setting that changes the result (a factor, a strength)."""
+        obj = settings.id_data
+        if isinstance(obj, bpy.types.Object) and obj.type == "MESH" and \
+                self.settings(obj).bound:
+            self.apply(obj)
+
+    def unbind(self, obj):
+        """Remove the result key (and a Basis the tool added) and forget the plan."""
+        s = self.settings(obj)
+        remove_result_key(obj, s.result_key or self.result_name,
+                          remove_basis=getattr(s, "created_basis", False))
+        s.bound = False
+        s.result_key = ""
+        if hasattr(s, "created_basis"):
+            s.created_basis = False
+        self.forget(obj)

@@ -5,27 +5,10 @@ import numpy as np
 from bpy.props import EnumProperty
 
 from ..core import mesh as mesh_core
-from ..core import pointcache
-from . import bridge, live, morph_live
+from . import bridge, common, live, morph_live
 
 DISTORTION_ATTRIBUTE = "LogExp Distortion"
 DISTORTION_FULL_SCALE = 0.25  # |log S| painted fully red: a quarter more or less length
-
-
-def _active_mesh(cls, context):
-    obj = context.active_object
-    if obj is None or obj.type != "MESH":
-        cls.poll_message_set("Select a mesh object with shape keys")
-        return None
-    if obj.mode == "EDIT":
-        cls.poll_message_set("Leave Edit Mode first")
-        return None
-    return obj
-
-
-def _report_error(op, err):
-    op.report({"ERROR"}, str(err))
-    return {"CANCELLED"}
 
 
 class LOGEXP_OT_morph_bind(bpy.types.Operator):
@@ -38,7 +21,7 @@ class LOGEXP_OT_morph_bind(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return _active_mesh(cls, context) is not None
+        return common.active_mesh(cls, context) is not None
 
     def execute(self, context):
         obj = context.active_object
@@ -50,7 +33,7 @@ class LOGEXP_OT_morph_bind(bpy.types.Operator):
             morph_live.forget(obj)
             plan = morph_live.build_plan(obj)
         except ValueError as err:
-            return _report_error(self, err)
+            return common.cancel(self, err)
         keys = obj.data.shape_keys
         muted = [b for b in morph_live.chosen_keys(obj)
                  if b != keys.reference_key and not b.mute]
@@ -91,28 +74,10 @@ def unbind(obj):
     morph_live.forget(obj)
 
 
-class LOGEXP_OT_morph_unbind(bpy.types.Operator):
-    """Remove the live morph: delete its result key and unmute the source and target"""
-
-    bl_idname = "logexp.morph_unbind"
-    bl_label = "Unbind Morph"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        obj = _active_mesh(cls, context)
-        if obj is not None and not obj.logexp_morph.bound:
-            cls.poll_message_set("The active object has no bound morph")
-            return False
-        return obj is not None
-
-    def execute(self, context):
-        obj = context.active_object
-        if obj.library is not None or obj.data.library is not None:
-            return _report_error(self, ValueError(f'"{obj.name}" is linked from a library'))
-        unbind(obj)
-        self.report({"INFO"}, f'Unbound "{obj.name}"')
-        return {"FINISHED"}
+LOGEXP_OT_morph_unbind = common.unbind_operator(
+    "logexp.morph_unbind", "Unbind Morph",
+    "Remove the live morph: delete its result key and unmute the source and target",
+    morph_live.runtime, unbind=lambda obj: unbind(obj))
 
 
 class LOGEXP_OT_morph_bake(bpy.types.Operator):
@@ -132,7 +97,7 @@ class LOGEXP_OT_morph_bake(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = _active_mesh(cls, context)
+        obj = common.active_mesh(cls, context)
         if obj is not None and not obj.logexp_morph.bound:
             cls.poll_message_set("Bind the morph first")
             return False
@@ -148,7 +113,7 @@ class LOGEXP_OT_morph_bake(bpy.types.Operator):
             else:
                 message = bake_point_cache(context, obj, plan)
         except (ValueError, OSError) as err:
-            return _report_error(self, err)
+            return common.cancel(self, err)
         self.report({"INFO"}, message)
         return {"FINISHED"}
 
@@ -258,7 +223,7 @@ class LOGEXP_OT_morph_show_distortion(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = _active_mesh(cls, context)
+        obj = common.active_mesh(cls, context)
         if obj is not None and not obj.logexp_morph.bound:
             cls.poll_message_set("Bind the morph first")
             return False
@@ -270,7 +235,7 @@ class LOGEXP_OT_morph_show_distortion(bpy.types.Operator):
             plan = morph_live.get_plan(obj)
             X = morph_live.evaluate(obj, plan)
         except ValueError as err:
-            return _report_error(self, err)
+            return common.cancel(self, err)
         mesh = obj.data
         rest = plan.source if hasattr(plan, "source") else plan.basis
         _, stretch = mesh_core.face_distortion(rest, X, bridge.triangles(mesh))
@@ -285,79 +250,10 @@ class LOGEXP_OT_morph_show_distortion(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LOGEXP_OT_morph_constraint_add(bpy.types.Operator):
-    """Add a path constraint: the vertices of a group follow the shape of a curve"""
-
-    bl_idname = "logexp.morph_constraint_add"
-    bl_label = "Add Path Constraint"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return _active_mesh(cls, context) is not None
-
-    def execute(self, context):
-        settings = context.active_object.logexp_morph
-        settings.constraints.add()
-        settings.constraint_index = len(settings.constraints) - 1
-        return {"FINISHED"}
-
-
-class LOGEXP_OT_morph_constraint_remove(bpy.types.Operator):
-    """Remove the selected path constraint"""
-
-    bl_idname = "logexp.morph_constraint_remove"
-    bl_label = "Remove Path Constraint"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        obj = _active_mesh(cls, context)
-        return obj is not None and len(obj.logexp_morph.constraints) > 0
-
-    def execute(self, context):
-        settings = context.active_object.logexp_morph
-        settings.constraints.remove(settings.constraint_index)
-        settings.constraint_index = max(0, settings.constraint_index - 1)
-        return {"FINISHED"}
-
-
-class LOGEXP_OT_morph_blend_key_add(bpy.types.Operator):
-    """Add a shape key to the N-way blend"""
-
-    bl_idname = "logexp.morph_blend_key_add"
-    bl_label = "Add Blend Key"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        return _active_mesh(cls, context) is not None
-
-    def execute(self, context):
-        settings = context.active_object.logexp_morph
-        settings.blend_keys.add()
-        settings.blend_index = len(settings.blend_keys) - 1
-        return {"FINISHED"}
-
-
-class LOGEXP_OT_morph_blend_key_remove(bpy.types.Operator):
-    """Remove the selected shape key from the N-way blend"""
-
-    bl_idname = "logexp.morph_blend_key_remove"
-    bl_label = "Remove Blend Key"
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        obj = _active_mesh(cls, context)
-        return obj is not None and len(obj.logexp_morph.blend_keys) > 0
-
-    def execute(self, context):
-        settings = context.active_object.logexp_morph
-        settings.blend_keys.remove(settings.blend_index)
-        settings.blend_index = max(0, settings.blend_index - 1)
-        return {"FINISHED"}
-
+LOGEXP_OT_morph_constraint_add, LOGEXP_OT_morph_constraint_remove = common.list_operators(
+    "morph_constraint", "logexp_morph", "constraints", "constraint_index", "Path Constraint")
+LOGEXP_OT_morph_blend_key_add, LOGEXP_OT_morph_blend_key_remove = common.list_operators(
+    "morph_blend_key", "logexp_morph", "blend_keys", "blend_index", "Blend Key")
 
 classes = (LOGEXP_OT_morph_bind, LOGEXP_OT_morph_unbind, LOGEXP_OT_morph_bake,
            LOGEXP_OT_morph_show_distortion, LOGEXP_OT_morph_constraint_add,

@@ -18,30 +18,6 @@ RESULT_KEY = "LogExp Morph"
 INTERPOLATION = {"LOG_EXP": "log-exp", "LINEAR_STRETCH": "linear stretch"}
 
 TOOL = "morph"
-_plans = {}  # Object.name_full -> (plan key, plan)
-_status = {}  # Object.name_full -> message shown in the panel when evaluation was skipped
-
-
-def status(obj):
-    """Why the last evaluation was skipped, or ""."""
-    return _status.get(obj.name_full, "")
-
-
-def notes(obj):
-    """The bound plan's warnings (e.g. zero-area faces left out), or []."""
-    hit = _plans.get(obj.name_full)
-    return list(hit[1].warnings) if hit else []
-
-
-def forget(obj=None):
-    """Drop cached plans (all of them, or one object's)."""
-    if obj is None:
-        _plans.clear()
-        _status.clear()
-    else:
-        _plans.pop(obj.name_full, None)
-        _status.pop(obj.name_full, None)
-        live.invalidate(TOOL, obj)
 
 
 def check_object(obj):
@@ -147,22 +123,15 @@ def build_plan(obj):
 
 def get_plan(obj):
     """The cached plan of a bound object, rebuilt when its settings or topology changed."""
-    key = plan_key(obj)
-    hit = _plans.get(obj.name_full)
-    if hit is not None and hit[0] == key:
-        return hit[1]
+    plan = runtime.cached(obj)
+    if plan is not None:
+        return plan
     if bridge.topology_text(obj.data) != obj.logexp_morph.signature:
         raise ValueError(f'The mesh of "{obj.name}" changed since Bind (vertices or faces '
                          "added or removed): press Bind again")
     plan = build_plan(obj)
-    _plans[obj.name_full] = (key, plan)
+    runtime.remember(obj, plan)
     return plan
-
-
-def remember(obj, plan):
-    """Cache a freshly built plan for a bound object."""
-    _plans[obj.name_full] = (plan_key(obj), plan)
-    live.invalidate(TOOL, obj)
 
 
 def evaluate(obj, plan=None, factor=None):
@@ -182,60 +151,21 @@ def inputs(obj):
     return ("factor", settings.factor)
 
 
-def apply(obj):
-    """Evaluate a bound object's morph into its result key; returns False when skipped."""
-    settings = obj.logexp_morph
-    keys = obj.data.shape_keys
-    block = keys.key_blocks.get(settings.result_key or RESULT_KEY) if keys else None
-    if block is None:
-        _status[obj.name_full] = "The result shape key was removed: press Bind again"
-        return False
-    if len(obj.data.vertices) != len(block.points):
-        _status[obj.name_full] = "The mesh changed since Bind: press Bind again"
-        return False
-    hit = _plans.get(obj.name_full)
-    if hit is not None and hit[0] == plan_key(obj) and live.unchanged(TOOL, obj, inputs(obj)):
-        return False  # same plan, same factor: the key already holds this result
-    try:
-        X = evaluate(obj)
-    except ValueError as err:
-        _status[obj.name_full] = str(err)
-        live.invalidate(TOOL, obj)
-        return False
-    bridge.set_shape_key_positions(block, X)
-    _status.pop(obj.name_full, None)
-    return True
-
-
-def bound_objects(scene):
-    return [o for o in scene.objects if o.type == "MESH" and o.logexp_morph.bound]
-
-
-def watched(obj):
-    return set()
+runtime = live.Runtime(TOOL, "logexp_morph", RESULT_KEY, plan_key, inputs,
+                       lambda obj: evaluate(obj), lambda obj: set())
+status, notes, forget, remember, apply = (runtime.status, runtime.notes, runtime.forget,
+                                          runtime.remember, runtime.apply)
 
 
 def on_setting_changed(self, context):
     """``update=`` of the factor and weights: re-evaluate when a user drags the slider."""
-    obj = self.id_data
-    if isinstance(obj, bpy.types.Object) and obj.logexp_morph.bound:
-        apply(obj)
-
-
-class _Tool:
-    bound_objects = staticmethod(bound_objects)
-    apply = staticmethod(apply)
-    watched = staticmethod(watched)
-    forget = staticmethod(forget)
-
-
-tool = _Tool()
+    runtime.on_setting_changed(self, context)
 
 
 def register():
-    live.register_tool(tool)
+    live.register_tool(runtime)
 
 
 def unregister():
-    live.unregister_tool(tool)
-    forget()
+    live.unregister_tool(runtime)
+    runtime.forget()
