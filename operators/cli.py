@@ -200,8 +200,6 @@ def _run_morph(args):
 
 
 def _run_edit(args):
-    import os
-
     obj = bpy.data.objects.get(args.object)
     if obj is None:
         return _fail(f"no object named {args.object!r}")
@@ -223,32 +221,10 @@ def _run_edit(args):
             return _fail(f"--handle {spec!r}: no object named {control!r}")
         item = s.handles.add()
         item.vertex_group, item.control = group, ctrl
-    view_layer = bpy.context.view_layer
-    if obj.name in view_layer.objects:
-        view_layer.objects.active = obj
-    override = {"active_object": obj, "object": obj, "selected_objects": [obj]}
-    scene = bpy.context.scene
-    current = scene.frame_current
-    try:
-        scene.frame_set(args.frames[0])  # bind with the controls where the shot starts
-        _call(bpy.ops.logexp.edit_bind, override)
-        scene.frame_set(current)
-        s.frame_start, s.frame_end = args.frames
-        output = os.path.abspath(args.output)
-        bpy.ops.wm.save_as_mainfile(filepath=output)
-        if args.bake == "pointcache":
-            s.cache_path = args.cache or ""
-            _call(bpy.ops.logexp.edit_bake, override)
-    except RuntimeError as err:
-        return _fail(str(err).removeprefix("Error: ").strip())
-    bpy.ops.wm.save_mainfile()
-    print(f"logexp: wrote {output}")
-    return 0
+    return _bind_and_bake(args, obj, s, bpy.ops.logexp.edit_bind, bpy.ops.logexp.edit_bake)
 
 
 def _run_cage(args):
-    import os
-
     obj = bpy.data.objects.get(args.object)
     if obj is None:
         return _fail(f"no object named {args.object!r}")
@@ -262,6 +238,14 @@ def _run_cage(args):
     if s.cage is None:
         return _fail(f"{args.cage!r} cannot be the cage: it must be a separate mesh object")
     s.method = args.method.upper()
+    return _bind_and_bake(args, obj, s, bpy.ops.logexp.cage_bind, bpy.ops.logexp.cage_bake)
+
+
+def _bind_and_bake(args, obj, settings, bind_op, bake_op):
+    """Bind as the shot starts (controls and cages where frame START has them), save the
+    output, bake its point cache next to it, save again."""
+    import os
+
     view_layer = bpy.context.view_layer
     if obj.name in view_layer.objects:
         view_layer.objects.active = obj
@@ -269,15 +253,15 @@ def _run_cage(args):
     scene = bpy.context.scene
     current = scene.frame_current
     try:
-        scene.frame_set(args.frames[0])  # bind to the cage as the shot starts
-        _call(bpy.ops.logexp.cage_bind, override)
+        scene.frame_set(args.frames[0])
+        _call(bind_op, override)
         scene.frame_set(current)
-        s.frame_start, s.frame_end = args.frames
+        settings.frame_start, settings.frame_end = args.frames
         output = os.path.abspath(args.output)
         bpy.ops.wm.save_as_mainfile(filepath=output)
         if args.bake == "pointcache":
-            s.cache_path = args.cache or ""
-            _call(bpy.ops.logexp.cage_bake, override)
+            settings.cache_path = args.cache or ""
+            _call(bake_op, override)
     except RuntimeError as err:
         return _fail(str(err).removeprefix("Error: ").strip())
     bpy.ops.wm.save_mainfile()

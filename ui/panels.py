@@ -6,6 +6,37 @@ from ..operators import bridge, cage_live, edit_live, morph_live
 from ..operators.inbetween import selected_targets
 
 
+def draw_list(layout, list_id, settings, collection, index, prefix, rows=2):
+    row = layout.row()
+    row.template_list(list_id, "", settings, collection, settings, index, rows=rows)
+    sub = row.column(align=True)
+    sub.operator(f"logexp.{prefix}_add", icon="ADD", text="")
+    sub.operator(f"logexp.{prefix}_remove", icon="REMOVE", text="")
+
+
+def draw_bind(layout, tool, settings, runtime, obj):
+    """Bind / Unbind buttons, then what the last evaluation had to say."""
+    row = layout.row(align=True)
+    row.operator(f"logexp.{tool}_bind", text="Re-bind" if settings.bound else "Bind",
+                 icon="LINKED")
+    row.operator(f"logexp.{tool}_unbind", text="Unbind", icon="UNLINKED")
+    message = runtime.status(obj)
+    if message:
+        layout.label(text=message, icon="ERROR")
+    for note in runtime.notes(obj):
+        layout.label(text=note, icon="INFO")
+
+
+def draw_cache(layout, settings, operator, text="Bake Point Cache", target=None):
+    row = layout.row(align=True)
+    row.prop(settings, "frame_start")
+    row.prop(settings, "frame_end")
+    layout.prop(settings, "cache_path")
+    op = layout.operator(operator, text=text, icon="FILE_CACHE")
+    if target is not None:
+        op.target = target
+
+
 class LOGEXP_OT_inbetween_range_from_keys(bpy.types.Operator):
     """Set the in-between range to the keys around the current frame of the active target"""
 
@@ -113,39 +144,20 @@ class LOGEXP_PT_morph(bpy.types.Panel):
         col.prop(s, "area_weighting")
         if s.mode == "TWO_KEY":
             layout.label(text="Path Constraints")
-            row = layout.row()
-            row.template_list("LOGEXP_UL_morph_constraints", "", s, "constraints", s,
-                              "constraint_index", rows=2)
-            sub = row.column(align=True)
-            sub.operator("logexp.morph_constraint_add", icon="ADD", text="")
-            sub.operator("logexp.morph_constraint_remove", icon="REMOVE", text="")
+            draw_list(layout, "LOGEXP_UL_morph_constraints", s, "constraints",
+                      "constraint_index", "morph_constraint")
             layout.prop(s, "factor", slider=True)
         else:
-            row = layout.row()
-            row.template_list("LOGEXP_UL_blend_keys", "", s, "blend_keys", s, "blend_index",
-                              rows=3)
-            sub = row.column(align=True)
-            sub.operator("logexp.morph_blend_key_add", icon="ADD", text="")
-            sub.operator("logexp.morph_blend_key_remove", icon="REMOVE", text="")
-        row = layout.row(align=True)
-        row.operator("logexp.morph_bind", text="Re-bind" if s.bound else "Bind", icon="LINKED")
-        row.operator("logexp.morph_unbind", text="Unbind", icon="UNLINKED")
-        message = morph_live.status(obj)
-        if message:
-            layout.label(text=message, icon="ERROR")
-        for note in morph_live.notes(obj):
-            layout.label(text=note, icon="INFO")
+            draw_list(layout, "LOGEXP_UL_blend_keys", s, "blend_keys", "blend_index",
+                      "morph_blend_key", rows=3)
+        draw_bind(layout, "morph", s, morph_live.runtime, obj)
         box = layout.box()
         box.label(text="Bake")
         col = box.column()
         col.use_property_split = True
         col.prop(s, "inbetweens")
         col.operator("logexp.morph_bake", text="Bake In-betweens").target = "INBETWEENS"
-        row = col.row(align=True)
-        row.prop(s, "frame_start")
-        row.prop(s, "frame_end")
-        col.prop(s, "cache_path")
-        col.operator("logexp.morph_bake", text="Bake Point Cache").target = "POINTCACHE"
+        draw_cache(col, s, "logexp.morph_bake", target="POINTCACHE")
         layout.operator("logexp.morph_show_distortion", icon="MOD_VERTEX_WEIGHT")
 
 
@@ -177,31 +189,14 @@ class LOGEXP_PT_edit(bpy.types.Panel):
         col.use_property_split = True
         col.prop_search(s, "anchor_group", obj, "vertex_groups")
         layout.label(text="Handles (vertex group, control object)")
-        row = layout.row()
-        row.template_list("LOGEXP_UL_edit_handles", "", s, "handles", s, "handle_index",
-                          rows=2)
-        sub = row.column(align=True)
-        sub.operator("logexp.edit_handle_add", icon="ADD", text="")
-        sub.operator("logexp.edit_handle_remove", icon="REMOVE", text="")
+        draw_list(layout, "LOGEXP_UL_edit_handles", s, "handles", "handle_index", "edit_handle")
         col = layout.column()
         col.use_property_split = True
         col.prop(s, "order")
         col.prop(s, "blend")
-        row = layout.row(align=True)
-        row.operator("logexp.edit_bind", text="Re-bind" if s.bound else "Bind", icon="LINKED")
-        row.operator("logexp.edit_unbind", text="Unbind", icon="UNLINKED")
+        draw_bind(layout, "edit", s, edit_live.runtime, obj)
         layout.operator("logexp.edit_apply", icon="SHAPEKEY_DATA")
-        message = edit_live.status(obj)
-        if message:
-            layout.label(text=message, icon="ERROR")
-        for note in edit_live.notes(obj):
-            layout.label(text=note, icon="INFO")
-        box = layout.box()
-        row = box.row(align=True)
-        row.prop(s, "frame_start")
-        row.prop(s, "frame_end")
-        box.prop(s, "cache_path")
-        box.operator("logexp.edit_bake", icon="FILE_CACHE")
+        draw_cache(layout.box(), s, "logexp.edit_bake")
 
 
 class LOGEXP_PT_cage(bpy.types.Panel):
@@ -229,21 +224,9 @@ class LOGEXP_PT_cage(bpy.types.Panel):
                 row.prop(s, f"{name}_strength")
                 if s.cage is not None:
                     row.prop_search(s, f"{name}_group", s.cage, "vertex_groups", text="")
-        row = layout.row(align=True)
-        row.operator("logexp.cage_bind", text="Re-bind" if s.bound else "Bind", icon="LINKED")
-        row.operator("logexp.cage_unbind", text="Unbind", icon="UNLINKED")
+        draw_bind(layout, "cage", s, cage_live.runtime, obj)
         layout.operator("logexp.cage_apply", icon="SHAPEKEY_DATA")
-        message = cage_live.status(obj)
-        if message:
-            layout.label(text=message, icon="ERROR")
-        for note in cage_live.notes(obj):
-            layout.label(text=note, icon="INFO")
-        box = layout.box()
-        row = box.row(align=True)
-        row.prop(s, "frame_start")
-        row.prop(s, "frame_end")
-        box.prop(s, "cache_path")
-        box.operator("logexp.cage_bake", icon="FILE_CACHE")
+        draw_cache(layout.box(), s, "logexp.cage_bake")
 
 
 classes = (LOGEXP_OT_inbetween_range_from_keys, LOGEXP_PT_inbetween,
