@@ -222,3 +222,36 @@ result = out
     assert out["bound"][0] == ["FINISHED"], out["bound"][1]
     assert "Bind again" in out["cage_topology"]
     assert "deleted" in out["deleted"]
+
+
+def test_rendering_an_animated_cage_and_the_same_object_refusal(blender, tmp_path):
+    code = SETUP + """
+ball, cage = make_scene("MVC")
+ret, msg = run_op(bpy.ops.logexp.cage_bind)
+cage.keyframe_insert("location", frame=1)
+cage.location.z = 1.0; cage.keyframe_insert("location", frame=3)
+scene = bpy.context.scene
+cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+scene.collection.objects.link(cam); scene.camera = cam
+cam.location = (0, -8, 0.5); cam.rotation_euler = (math.radians(90), 0, 0)
+scene.render.engine = "BLENDER_WORKBENCH"
+scene.render.resolution_x = scene.render.resolution_y = 32
+scene.frame_start, scene.frame_end = 1, 3
+scene.render.filepath = os.path.join(params["out"], "frame_")
+bpy.ops.render.render(animation=True)
+scene.frame_set(3)
+lifted = float(evaluated(ball)[:, 2].mean())
+other, _ = make_scene("MVC")
+other.logexp_cage.cage = other  # a script can assign it; Bind must refuse
+select_only(other)
+same = run_op(bpy.ops.logexp.cage_bind)
+result = {"ret": ret, "msg": msg, "files": sorted(os.listdir(params["out"])), "lifted": lifted,
+          "same": same}
+"""
+    out_dir = tmp_path / "render"
+    out_dir.mkdir()
+    out = blender.run(code, out=str(out_dir))
+    assert out["ret"] == ["FINISHED"], out["msg"]
+    assert out["files"] == ["frame_0001.png", "frame_0002.png", "frame_0003.png"]
+    assert out["lifted"] == pytest.approx(1.0, abs=1e-3)  # the mesh rode up with its cage
+    assert out["same"][0] == ["CANCELLED"] and "same object" in out["same"][1]
