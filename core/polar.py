@@ -18,6 +18,21 @@ def decompose(A):
     S : (..., n, n) symmetric; positive definite when det A > 0. When det A < 0 no proper
         R gives a positive-definite S: the smallest singular direction is then negated in S.
     """
+    R, sigma, V = decompose_spectral(A)
+    S = (V * sigma[..., None, :]) @ np.swapaxes(V, -1, -2)
+    S = 0.5 * (S + np.swapaxes(S, -1, -2))
+    return R, S
+
+
+def decompose_spectral(A):
+    """``decompose`` with the stretch as its eigendecomposition ``S = V diag(sigma) V^T``.
+
+    The SVD behind the polar decomposition already holds it, so callers that need
+    ``log S`` or ``S^t`` need no second eigendecomposition.
+
+    Returns ``R (..., n, n)``, ``sigma (..., n)`` (negative last entry when det A < 0) and
+    ``V (..., n, n)`` orthonormal.
+    """
     A = _checks.square(A, (2, 3, 4), "A")
     U, sigma, Vt = np.linalg.svd(A)
     # For det A < 0, U Vt is a reflection: flip the column of U belonging to the smallest
@@ -27,7 +42,4 @@ def decompose(A):
     sigma = sigma.copy()
     U[flip, :, -1] *= -1.0
     sigma[flip, -1] *= -1.0
-    R = U @ Vt
-    S = (np.swapaxes(Vt, -1, -2) * sigma[..., None, :]) @ Vt
-    S = 0.5 * (S + np.swapaxes(S, -1, -2))
-    return R, S
+    return U @ Vt, sigma, np.swapaxes(Vt, -1, -2)
