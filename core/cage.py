@@ -529,6 +529,13 @@ class CageBinding:
             arr = arr[self.faces].mean(axis=1)
         return 1.0, arr
 
+    def reset_tracking(self):
+        """Forget the rotation branches of earlier ``deform`` calls: the next call starts from
+        the rest cage, as after Bind. Call it before replaying a frame range from its start, so
+        the result does not depend on what was deformed before."""
+        if hasattr(self, "_previous_logs"):
+            self._previous_logs = np.zeros_like(self._previous_logs)
+
     def _face_maps(self, V):
         """Linear parts (nf, 3, 3), translations about o (nf, 3) and the usable-face mask."""
         F = self.faces

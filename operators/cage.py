@@ -60,7 +60,8 @@ LOGEXP_OT_cage_apply = common.apply_operator(
 LOGEXP_OT_cage_bake = common.bake_operator(
     "logexp.cage_bake", "Bake Point Cache",
     "Bake the animated cage deformation to a point cache played by a Mesh Cache modifier",
-    cage_live.runtime, cage_live.get_binding, cage_live.evaluate)
+    cage_live.runtime, cage_live.get_binding, cage_live.evaluate,
+    restart=lambda obj, binding: binding.reset_tracking())
 
 classes = (LOGEXP_OT_cage_bind, LOGEXP_OT_cage_unbind, LOGEXP_OT_cage_apply,
            LOGEXP_OT_cage_bake)

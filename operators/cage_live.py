@@ -138,8 +138,9 @@ def inputs(obj):
     check_object(obj)  # a deleted cage has no inputs: say so
     s = obj.logexp_cage
     V_cage, _ = current_cage(obj)
-    return (V_cage, s.method, s.rotation_strength, s.scale_strength, s.stretch_strength,
-            s.rotation_group, s.scale_group, s.stretch_group)
+    # The strengths as they reach the core, so editing a region group's weights counts too.
+    strength = strengths(obj, len(V_cage)) if s.method == "LOGEXP" else {}
+    return (V_cage, s.method) + tuple(np.atleast_1d(strength[k]) for k in sorted(strength))
 
 
 def _note(obj):

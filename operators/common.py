@@ -71,14 +71,19 @@ def apply_operator(idname, label, doc, runtime, evaluate, applied_name):
                      lambda cls, context: bound_mesh(cls, context, runtime) is not None)
 
 
-def bake_operator(idname, label, doc, runtime, get_plan, evaluate):
-    """Bake the frame range to a point cache with a Mesh Cache modifier, then unbind."""
+def bake_operator(idname, label, doc, runtime, get_plan, evaluate, restart=None):
+    """Bake the frame range to a point cache with a Mesh Cache modifier, then unbind.
+
+    ``restart(obj, plan)``, if given, drops state carried from earlier frames (rotation
+    tracking) so the bake is the same whatever frame the user was on."""
 
     def execute(self, context):
         obj = context.active_object
         s = runtime.settings(obj)
         try:
             plan = get_plan(obj)
+            if restart is not None:
+                restart(obj, plan)
             path = live.bake_point_cache(context, obj, lambda: evaluate(obj, plan),
                                          s.frame_start, s.frame_end, s.cache_path, runtime.tool)
         except (ValueError, OSError) as err:

@@ -59,7 +59,8 @@ LOGEXP_OT_edit_apply = common.apply_operator(
 LOGEXP_OT_edit_bake = common.bake_operator(
     "logexp.edit_bake", "Bake Point Cache",
     "Bake the animated edit to a point cache played by a Mesh Cache modifier, so it renders "
-    "without this extension", edit_live.runtime, edit_live.get_plan, edit_live.evaluate)
+    "without this extension", edit_live.runtime, edit_live.get_plan, edit_live.evaluate,
+    restart=lambda obj, plan: edit_live.restart_tracking(obj))
 LOGEXP_OT_edit_handle_add, LOGEXP_OT_edit_handle_remove = common.list_operators(
     "edit_handle", "logexp_edit", "handles", "handle_index", "Handle")
 

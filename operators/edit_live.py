@@ -162,6 +162,12 @@ def evaluate(obj, plan=None):
     return X
 
 
+def restart_tracking(obj):
+    """Forget the handles' last rotation vectors: turns are tracked afresh from Bind."""
+    for h in obj.logexp_edit.handles:
+        h.last_log = (0.0, 0.0, 0.0)
+
+
 def watched(obj):
     return {h.control.name for h in obj.logexp_edit.handles if h.control is not None}
 

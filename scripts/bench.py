@@ -3,12 +3,12 @@
     .venv/bin/python scripts/bench.py [--only NAME] [--timeout SECONDS]
 
 The modules are scripts/bench_morph.py (always) and scripts/bench_poisson.py,
-scripts/bench_edit_blender.py and scripts/bench_cage.py when they exist. Each exposes
-``run() -> {metric name: number}`` and prints its own table; it may also define
-``GOALS = {metric: (op, value)}`` (op one of <=, <, >=, >; value a number or another metric's
-name; a list of such pairs for several goals) and ``BASELINES = {metric: other metric or list
-of them}``, which take precedence over the goals the issues name (``KNOWN_GOALS`` and
-``KNOWN_BASELINES`` below).
+scripts/bench_edit_blender.py, scripts/bench_cage.py and scripts/bench_cage_blender.py when
+they exist. Each exposes ``run() -> {metric name: number}`` and prints its own table; it may
+also define ``GOALS = {metric: (op, value)}`` (op one of <=, <, >=, >; value a number or
+another metric's name; a list of such pairs for several goals) and ``BASELINES = {metric:
+other metric or list of them}``, which take precedence over the goals the issues name
+(``KNOWN_GOALS`` and ``KNOWN_BASELINES`` below).
 
 Every module runs in a fresh interpreter (``bench.py --child NAME``) so that one module's
 imports, threads and heap do not colour another's timings or memory figures; they run one
@@ -47,7 +47,7 @@ RESULTS_FILE = os.path.join(BENCH_DIR, "results.json")
 RUN_FILE = os.path.join(BENCH_DIR, "run.json")
 
 REQUIRED = "bench_morph"
-MODULES = (REQUIRED, "bench_poisson", "bench_edit_blender", "bench_cage")
+MODULES = (REQUIRED, "bench_poisson", "bench_edit_blender", "bench_cage", "bench_cage_blender")
 DEFAULT_TIMEOUT = 1800.0  # seconds per module
 OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS",
                       "OMP_NUM_THREADS")
@@ -65,6 +65,8 @@ KNOWN_GOALS = {
     "cage_frame_ms_100k": [("<=", 15.0)],
     "cage_logexp_frame_ms_100k": [("<=", 50.0)],
     "cage_bind_peak_mb_100k": [("<=", 600.0)],
+    # The issue's bind goal, for Bind as a user presses it (bench_cage_blender).
+    "cage_blender_bind_s_100k": [("<=", 10.0), ("<", "meshdeform_bind_s_100k")],
 }
 KNOWN_BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
@@ -75,6 +77,8 @@ KNOWN_BASELINES = {
     "cage_bind_s_100k": ["meshdeform_bind_s_100k"],
     "cage_frame_ms_100k": ["meshdeform_frame_ms_100k"],
     "cage_logexp_frame_ms_100k": ["meshdeform_frame_ms_100k"],
+    "cage_blender_bind_s_100k": ["meshdeform_bind_s_100k", "cage_bind_s_100k"],
+    "cage_blender_frame_ms_100k": ["meshdeform_frame_ms_100k", "cage_frame_ms_100k"],
 }
 OPERATORS = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b,
              ">=": lambda a, b: a >= b, ">": lambda a, b: a > b}

@@ -14,7 +14,11 @@ Writes into the output folder (default <repo>/out/demo):
 - edit_bend_twist.png, edit_figures.json, logexp_edit_demo.blend and its point caches
   logexp_edit_*.pc2 (scripts/demo_edit.py): a bar bent 90 deg and twisted 180 and 360 deg by
   one handle, LogExp Edit beside Blender's Laplacian Deform and the linear blend, with the
-  per-face stretch of each; the LogExp bars are baked, so the file plays without the extension.
+  per-face stretch of each; the LogExp bars are baked, so the file plays without the extension;
+- cage_bend_stretch_twist.png, cage_stretch_regions.png, cage_figures.json,
+  logexp_cage_demo.blend and its point caches logexp_cage_*.pc2 (scripts/demo_cage.py): a
+  bumpy ellipsoid in a box cage bent, stretched and twisted, by mean value, Green and log-exp
+  cage coordinates, and log-exp with stretch strength 0 on the cage's top half; baked.
 
 The extension is imported from this source tree (no install): a temporary folder on sys.path
 holds a link named after the add-on's package that points at the repository root.
@@ -40,6 +44,7 @@ DOCS_PICTURES = {  # rendered picture -> README copy in docs/
     "inbetween_euler_wobble.png": "inbetween.png",
     "inbetween_spin_travel.png": "inbetween_screw.png",
     "edit_bend_twist.png": "edit.png",
+    "cage_bend_stretch_twist.png": "cage.png",
 }
 
 
@@ -829,6 +834,10 @@ def _run(args, addon, out_dir):
     import demo_edit  # Poisson editing beside Laplacian Deform: its own scene, .blend, caches
 
     written += demo_edit.run(out_dir, only=args.only, check=not args.skip_check, core=core)
+
+    import demo_cage  # cage deformation, three methods and a stretch region: .blend, caches
+
+    written += demo_cage.run(out_dir, only=args.only, check=not args.skip_check, core=core)
 
     if not args.skip_figures:
         fig = core_figures(core)

@@ -255,3 +255,70 @@ result = {"ret": ret, "msg": msg, "files": sorted(os.listdir(params["out"])), "l
     assert out["files"] == ["frame_0001.png", "frame_0002.png", "frame_0003.png"]
     assert out["lifted"] == pytest.approx(1.0, abs=1e-3)  # the mesh rode up with its cage
     assert out["same"][0] == ["CANCELLED"] and "same object" in out["same"][1]
+
+
+def test_logexp_bake_is_the_same_from_any_frame_and_group_weights_count(blender, tmp_path):
+    """A cage spun 0 -> 360 deg with rotation strength 0.5 turns the mesh 90 deg at frame 13
+    and 180 deg at frame 25 when played; baking while sitting on the last frame gives the
+    same (the rotation tracking restarts). Editing a region group's weights re-evaluates."""
+    code = SETUP + """
+from bpy_extras import anim_utils
+ball, cage = make_scene("LOGEXP")
+scene = bpy.context.scene
+cage.rotation_mode = "XYZ"
+for f, deg in ((1, 0.0), (25, 360.0)):
+    cage.rotation_euler = (0, 0, math.radians(deg)); cage.keyframe_insert("rotation_euler", frame=f)
+ad = cage.animation_data
+for fc in anim_utils.action_get_channelbag_for_slot(ad.action, ad.action_slot).fcurves:
+    for kp in fc.keyframe_points:
+        kp.interpolation = "LINEAR"
+ball.logexp_cage.rotation_strength = 0.5
+scene.frame_set(1)
+select_only(ball)
+ret, msg = run_op(bpy.ops.logexp.cage_bind)
+rest = bridge.vertex_positions(ball.data)
+tip = int(np.argmax(rest[:, 0]))
+
+def angle():
+    X = evaluated(ball)
+    return math.degrees(math.atan2(X[tip, 1], X[tip, 0]))
+
+played = {}
+for f in range(1, 26):
+    scene.frame_set(f)
+    if f in (13, 25):
+        played[f] = angle()
+
+# Region weights: put the top cage vertices in a group at weight 0, then raise it to 1.
+scene.frame_set(13)
+s = ball.logexp_cage
+V, _ = cage_now(ball)
+vg = cage.vertex_groups.new(name="Top")
+vg.add([int(i) for i in np.flatnonzero(V[:, 2] > 0.5)], 0.0, "REPLACE")
+s.rotation_group = "Top"
+before = evaluated(ball)
+vg.add([int(i) for i in np.flatnonzero(V[:, 2] > 0.5)], 1.0, "REPLACE")
+cage.data.update()
+bpy.context.view_layer.update()
+after = evaluated(ball)
+s.rotation_group = ""
+
+bpy.ops.wm.save_as_mainfile(filepath=params["path"])
+s.frame_start, s.frame_end, s.cache_path = 1, 25, "//spin.pc2"
+scene.frame_set(25)  # the user sits on the last frame, then bakes
+bake = run_op(bpy.ops.logexp.cage_bake)
+baked = {}
+for f in (13, 25):
+    scene.frame_set(f)
+    baked[f] = angle()
+result = {"ret": ret, "msg": msg, "played": played, "baked": baked, "bake": bake,
+          "moved_by_weights": float(np.abs(after - before).max())}
+"""
+    out = blender.run(code, path=str(tmp_path / "spin.blend"))
+    assert out["ret"] == ["FINISHED"], out["msg"]
+    assert out["bake"][0] == ["FINISHED"], out["bake"][1]
+    assert out["played"]["13"] == pytest.approx(90.0, abs=2.0)
+    assert abs(abs(out["played"]["25"]) - 180.0) < 2.0
+    assert out["baked"]["13"] == pytest.approx(out["played"]["13"], abs=1e-3)
+    assert out["baked"]["25"] == pytest.approx(out["played"]["25"], abs=1e-3)
+    assert out["moved_by_weights"] > 1e-3
