@@ -479,7 +479,6 @@ class MorphPlan:
         if not np.isfinite(t):
             raise ValueError("t: expected a finite number")
         rb = self._rebuild
-        lerp = (1.0 - t) * self.source + t * self.target
         targets = (1.0 - t) * self._c0 + t * self._c1
         for comp, curve in self._barycenter_paths.items():
             point = np.asarray(curve(t), dtype=np.float64)
@@ -488,9 +487,11 @@ class MorphPlan:
                                  f"{point.shape if point.shape != (3,) else 'non-finite'} "
                                  "values; expected a finite (3,) point")
             targets[comp] = point
-        anchors = lerp[rb.anchors]
+        def lerp(idx):  # the straight path, only where it is needed
+            return (1.0 - t) * self.source[idx] + t * self.target[idx]
+
         rhs = rb.field.divergence_of_products(self.face_products(t))
-        return rb.positions(rhs, t, anchors, targets, lerp[rb.loose])
+        return rb.positions(rhs, t, lerp(rb.anchors), targets, lerp(rb.loose))
 
 
 def prepare_morph(source, target, faces, *, interpolation="log-exp", area_weighting=True,
