@@ -386,9 +386,14 @@ class MorphPlan:
         a0, a1, a2 = self._axis_T
         self._axis_outer = (a0 * a0, a1 * a1, a2 * a2, a0 * a1, a0 * a2, a1 * a2)
         self._psi_T = np.ascontiguousarray(psi.T)
+        if interpolation != "linear stretch":
+            # q_i[d] (q_i . h_k) folded per face, [i, k, d, m]: S(t) h_k = sum_i e^(t mu_i) C_i
+            self._qbeta = np.ascontiguousarray(
+                np.transpose(self._q, (1, 0, 2))[:, None, :, :] * self._beta[:, :, None, :])
         self._work = np.float32 if len(phi) >= _FLOAT32_FACES else np.float64
         if self._work is np.float32:
-            for name in ("_phi", "_axis_T", "_psi_T", "_h", "_mu", "_beta", "_q", "_Sh"):
+            for name in ("_phi", "_axis_T", "_psi_T", "_h", "_mu", "_beta", "_q", "_Sh",
+                         "_qbeta"):
                 if hasattr(self, name):
                     setattr(self, name, getattr(self, name).astype(np.float32))
             self._axis_outer = tuple(a.astype(np.float32) for a in self._axis_outer)
@@ -408,15 +413,9 @@ class MorphPlan:
         """``S_f(t) h_fk`` for both corners over the faces ``part`` (a slice), (2, 3, m)."""
         if self.interpolation == "linear stretch":
             return (1.0 - t) * self._h[:, :, part] + t * self._Sh[:, :, part]
-        e = np.exp(t * self._mu[:, part])
-        gamma = e[:, None, :] * self._beta[:, :, part]  # (3, 2, m)
-        q = self._q[:, :, part]
-        out = np.empty((2, 3, e.shape[1]), dtype=e.dtype)
-        for k in range(2):
-            g0, g1, g2 = gamma[0, k], gamma[1, k], gamma[2, k]
-            for d in range(3):
-                out[k, d] = q[d, 0] * g0 + q[d, 1] * g1 + q[d, 2] * g2
-        return out
+        e0, e1, e2 = np.exp(t * self._mu[:, part])
+        C = self._qbeta[:, :, :, part]  # [i, k, d]: q_i[d] (q_i . h_k)
+        return e0 * C[0] + e1 * C[1] + e2 * C[2]
 
     def _face_products_part(self, t, part, out):
         # A_f(t) h = R_a(t phi) (Q(t) (S(t) h)), each factor applied per component.

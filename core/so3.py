@@ -50,9 +50,15 @@ def exp_components(x, y, z):
     arrays shaped like ``x``. The structure-of-arrays form of ``exp`` for per-face loops
     (contiguous arrays, no stacking); inputs are trusted (no checks)."""
     theta = np.sqrt(x * x + y * y + z * z)
-    c = np.cos(theta)
-    a = _checks.sinc(theta)
-    b = 0.5 * _checks.sinc(0.5 * theta) ** 2
+    # sin(theta)/theta and (1 - cos theta)/theta^2 = 2 (sin(theta/2)/theta)^2 from two sines,
+    # exact at theta = 0 by the guarded division (cheaper than sinc on per-face arrays).
+    nonzero = theta > 0
+    inv = 1.0 / np.where(nonzero, theta, 1.0)
+    half = np.sin(0.5 * theta)
+    a = np.where(nonzero, np.sin(theta) * inv, 1.0)
+    hb = half * inv
+    b = np.where(nonzero, 2.0 * hb * hb, 0.5)
+    c = 1.0 - 2.0 * half * half
     ax, ay, az = a * x, a * y, a * z
     bx, by = b * x, b * y
     bxy, bxz, byz = bx * y, bx * z, by * z
