@@ -451,7 +451,9 @@ class MorphPlan:
         """
         m = len(self._phi)
         t = self._work(t)
-        out = np.empty((2, 3, m), dtype=self._work)
+        # Written through a (2, 3, m) view of a float64 (2, m, 3) buffer: the layout the
+        # right-hand side's sparse product reads, so it needs no transposed copy or upcast.
+        out = np.empty((2, m, 3)).transpose(0, 2, 1)
         if m < _PARALLEL_FACES:
             self._face_products_part(t, slice(0, m), out)
             return out
