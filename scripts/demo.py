@@ -48,6 +48,26 @@ DOCS_PICTURES = {  # rendered picture -> README copy in docs/
 }
 
 
+def run_standalone(run, doc, argv=None):
+    """Run one demo module on its own: ``run(out_dir, check=..., core=...)`` with the
+    add-on imported as the full demo imports it."""
+    import argparse
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    parser = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    parser.add_argument("--output", default=os.path.join(os.path.dirname(here), "out", "demo"))
+    parser.add_argument("--skip-check", action="store_true")
+    args = parser.parse_args(argv)
+    addon, _ = import_extension()
+    try:
+        written = run(os.path.abspath(args.output), check=not args.skip_check, core=addon.core)
+    finally:
+        addon.unregister()
+    for path in written:
+        print(f"  {path}  ({os.path.getsize(path) / 1024:.0f} KB)")
+    return 0
+
+
 def import_extension():
     """Import the add-on from this repository as ``logexp_deform`` and register it."""
     link_dir = tempfile.mkdtemp(prefix="logexp_demo_")

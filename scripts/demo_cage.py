@@ -766,23 +766,9 @@ def run(out_dir, only=(), check=True, core=None):
 
 
 def main(argv=None):
-    import argparse
-
-    here = os.path.dirname(os.path.abspath(__file__))
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--output", default=os.path.join(os.path.dirname(here), "out", "demo"))
-    parser.add_argument("--skip-check", action="store_true")
-    args = parser.parse_args(argv)
     import demo
 
-    addon, _ = demo.import_extension()
-    try:
-        written = run(os.path.abspath(args.output), check=not args.skip_check, core=addon.core)
-    finally:
-        addon.unregister()
-    for path in written:
-        print(f"  {path}  ({os.path.getsize(path) / 1024:.0f} KB)")
-    return 0
+    return demo.run_standalone(run, __doc__, argv)
 
 
 if __name__ == "__main__":
