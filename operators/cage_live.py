@@ -120,27 +120,29 @@ def strengths(obj, n_cage):
     return out
 
 
-def evaluate(obj, binding=None):
-    check_object(obj)
+def evaluate(obj, binding=None, frame_inputs=None):
+    """Deformed positions for the cage as it is now. ``frame_inputs``: what ``inputs`` just
+    read (the evaluated cage and the strengths), so a live frame reads them once."""
+    frame_inputs = frame_inputs or inputs(obj)
     binding = binding or get_binding(obj)
-    s = obj.logexp_cage
-    V_cage, F_cage = current_cage(obj)
+    V_cage, F_cage, method, strength = frame_inputs
     rest_faces = _rest_cages[obj.name_full][1]
     if len(F_cage) != len(rest_faces) or not np.array_equal(F_cage, rest_faces):
-        raise ValueError(f'The cage "{s.cage.name}" changed its topology since Bind: press '
-                         "Bind again")
-    if s.method == "LOGEXP":
-        return binding.deform(V_cage, **strengths(obj, len(V_cage)))
+        raise ValueError(f'The cage "{obj.logexp_cage.cage.name}" changed its topology since '
+                         "Bind: press Bind again")
+    if method == "LOGEXP":
+        return binding.deform(V_cage, **dict(strength))
     return binding.deform(V_cage)
 
 
 def inputs(obj):
     check_object(obj)  # a deleted cage has no inputs: say so
     s = obj.logexp_cage
-    V_cage, _ = current_cage(obj)
+    V_cage, F_cage = current_cage(obj)
     # The strengths as they reach the core, so editing a region group's weights counts too.
     strength = strengths(obj, len(V_cage)) if s.method == "LOGEXP" else {}
-    return (V_cage, s.method) + tuple(np.atleast_1d(strength[k]) for k in sorted(strength))
+    return (V_cage, F_cage, s.method,
+            tuple((k, strength[k]) for k in sorted(strength)))
 
 
 def _note(obj):
@@ -153,7 +155,8 @@ def watched(obj):
 
 
 runtime = live.Runtime(TOOL, "logexp_cage", RESULT_KEY, binding_key, inputs,
-                       lambda obj: evaluate(obj), watched, note=_note)
+                       lambda obj, frame_inputs: evaluate(obj, frame_inputs=frame_inputs),
+                       watched, note=_note)
 status, notes, forget, apply, unbind = (runtime.status, runtime.notes, runtime.forget,
                                         runtime.apply, runtime.unbind)
 

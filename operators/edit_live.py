@@ -173,7 +173,7 @@ def watched(obj):
 
 
 runtime = live.Runtime(TOOL, "logexp_edit", RESULT_KEY, plan_key, inputs,
-                       lambda obj: evaluate(obj), watched)
+                       lambda obj, _inputs: evaluate(obj), watched)
 status, notes, forget, remember = runtime.status, runtime.notes, runtime.forget, runtime.remember
 apply, unbind = runtime.apply, runtime.unbind
 

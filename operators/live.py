@@ -216,8 +216,8 @@ class Runtime:
 
     ``tool`` names the tool (``"edit"``), ``attr`` its settings on Object (``"logexp_edit"``),
     ``result_name`` its result shape key. The tool supplies ``plan_key(obj)`` (what the plan
-    depends on), ``inputs(obj)`` (what a frame depends on besides the plan), ``evaluate(obj)``
-    (positions), ``watched(obj)`` (objects whose change re-evaluates ``obj``) and optionally
+    depends on), ``inputs(obj)`` (what a frame depends on besides the plan),
+    ``evaluate(obj, inputs)`` (positions; it may reuse what ``inputs`` read), ``watched(obj)`` (objects whose change re-evaluates ``obj``) and optionally
     ``note(obj)``, a message to show after a good frame (e.g. fallbacks the core reported).
     """
 
@@ -281,9 +281,10 @@ class Runtime:
             self._status[obj.name_full] = "The mesh changed since Bind: press Bind again"
             return False
         try:
-            if self.cached(obj) is not None and unchanged(self.tool, obj, self._inputs(obj)):
+            inputs = self._inputs(obj)
+            if self.cached(obj) is not None and unchanged(self.tool, obj, inputs):
                 return False  # same plan, same inputs: the key already holds this result
-            X = self._evaluate(obj)
+            X = self._evaluate(obj, inputs)
         except ValueError as err:
             self._status[obj.name_full] = str(err)
             invalidate(self.tool, obj)

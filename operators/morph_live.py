@@ -152,7 +152,7 @@ def inputs(obj):
 
 
 runtime = live.Runtime(TOOL, "logexp_morph", RESULT_KEY, plan_key, inputs,
-                       lambda obj: evaluate(obj), lambda obj: set())
+                       lambda obj, _inputs: evaluate(obj), lambda obj: set())
 status, notes, forget, remember, apply = (runtime.status, runtime.notes, runtime.forget,
                                           runtime.remember, runtime.apply)
 
