@@ -303,10 +303,8 @@ class Runtime:
     def unbind(self, obj):
         """Remove the result key (and a Basis the tool added) and forget the plan."""
         s = self.settings(obj)
-        remove_result_key(obj, s.result_key or self.result_name,
-                          remove_basis=getattr(s, "created_basis", False))
+        remove_result_key(obj, s.result_key or self.result_name, remove_basis=s.created_basis)
         s.bound = False
         s.result_key = ""
-        if hasattr(s, "created_basis"):
-            s.created_basis = False
+        s.created_basis = False
         self.forget(obj)

@@ -8,6 +8,23 @@ from ..operators import cage_live, edit_live, morph_live
 from ..operators.inbetween import METHOD_ITEMS, TIMING_ITEMS
 
 
+class _BoundTool:
+    """What every live tool's settings hold: the bake range and cache file, and the bind state
+    saved with the file so a tool resumes after reload (a mixin: Blender registers its
+    annotations with each PropertyGroup that inherits it)."""
+
+    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
+    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
+    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
+                               options={"PATH_SUPPORTS_BLEND_RELATIVE"},
+                               description="Point cache (.pc2) written by Bake Point Cache; empty: "
+                               "//<object>_<tool>.pc2 next to the .blend")
+    bound: BoolProperty(default=False)
+    result_key: StringProperty(default="")
+    signature: StringProperty(default="", description="Topology of the mesh at Bind")
+    created_basis: BoolProperty(default=False, description="Bind added the Basis key")
+
+
 class LOGEXP_PG_inbetween(bpy.types.PropertyGroup):
     frame_start: IntProperty(name="Start", description="Frame of the first key", default=1)
     frame_end: IntProperty(name="End", description="Frame of the second key", default=25)
@@ -44,7 +61,7 @@ class LOGEXP_PG_blend_key(bpy.types.PropertyGroup):
                           description="Weight of this key in the rotation-aware blend")
 
 
-class LOGEXP_PG_morph(bpy.types.PropertyGroup):
+class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
     mode: EnumProperty(name="Mode", default="TWO_KEY", items=[
         ("TWO_KEY", "Two Keys", "Morph from a source key to a target key with one factor"),
         ("BLEND", "N-way Blend", "Blend several keys with weights, rotation-aware"),
@@ -69,16 +86,6 @@ class LOGEXP_PG_morph(bpy.types.PropertyGroup):
     blend_index: IntProperty(default=0)
     inbetweens: IntProperty(name="In-betweens", default=3, min=1, max=64,
                             description="Number of in-between shape keys to bake")
-    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
-    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
-    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
-                               options={"PATH_SUPPORTS_BLEND_RELATIVE"},
-                               description="Point cache (.pc2) written by Bake Point Cache; empty: "
-                               "//<object>_<tool>.pc2 next to the .blend")
-    # Bind state, saved with the file so the morph resumes after reload.
-    bound: BoolProperty(default=False)
-    result_key: StringProperty(default="")
-    signature: StringProperty(default="")
     muted: StringProperty(default="", description="Keys muted at Bind, restored at Unbind")
 
 
@@ -96,7 +103,7 @@ class LOGEXP_PG_edit_handle(bpy.types.PropertyGroup):
                                   description="Rotation vector of the last solve (continuity)")
 
 
-class LOGEXP_PG_edit(bpy.types.PropertyGroup):
+class LOGEXP_PG_edit(_BoundTool, bpy.types.PropertyGroup):
     anchor_group: StringProperty(name="Anchor", description="Vertices that stay at rest")
     handles: CollectionProperty(type=LOGEXP_PG_edit_handle)
     handle_index: IntProperty(default=0)
@@ -110,16 +117,6 @@ class LOGEXP_PG_edit(bpy.types.PropertyGroup):
         ("LINEAR", "Linear Matrices", "Blend 3x3 matrices linearly (collapses twists; for "
          "comparison)"),
     ])
-    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
-    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
-    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
-                               options={"PATH_SUPPORTS_BLEND_RELATIVE"},
-                               description="Point cache (.pc2) written by Bake Point Cache; empty: "
-                               "//<object>_<tool>.pc2 next to the .blend")
-    bound: BoolProperty(default=False)
-    result_key: StringProperty(default="")
-    signature: StringProperty(default="")
-    created_basis: BoolProperty(default=False)
     bind_matrix: FloatVectorProperty(size=16, options={"HIDDEN"})
 
 
@@ -140,7 +137,7 @@ def _region(what):
                           "(weighted); empty applies it everywhere")
 
 
-class LOGEXP_PG_cage(bpy.types.PropertyGroup):
+class LOGEXP_PG_cage(_BoundTool, bpy.types.PropertyGroup):
     cage: PointerProperty(name="Cage", type=bpy.types.Object, poll=_cage_poll,
                           description="Closed low-poly mesh around the deformed mesh")
     method: EnumProperty(name="Method", default="MVC", items=[
@@ -156,16 +153,6 @@ class LOGEXP_PG_cage(bpy.types.PropertyGroup):
     rotation_group: _region("rotation")
     scale_group: _region("scale")
     stretch_group: _region("stretch")
-    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
-    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
-    cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
-                               options={"PATH_SUPPORTS_BLEND_RELATIVE"},
-                               description="Point cache (.pc2) written by Bake Point Cache; empty: "
-                               "//<object>_<tool>.pc2 next to the .blend")
-    bound: BoolProperty(default=False)
-    result_key: StringProperty(default="")
-    signature: StringProperty(default="")
-    created_basis: BoolProperty(default=False)
     cage_name: StringProperty(default="", description="The cage bound to, for messages")
 
 
