@@ -6,6 +6,23 @@ from ..operators import bridge, cage_live, edit_live, morph_live
 from ..operators.inbetween import selected_targets
 
 
+class _SidebarPanel:
+    """The LogExp tab of the 3D View sidebar."""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "LogExp"
+
+
+class _MeshToolPanel(_SidebarPanel):
+    """A tool panel shown for the active mesh object."""
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH"
+
+
 def draw_list(layout, list_id, settings, collection, index, prefix, rows=2):
     row = layout.row()
     row.template_list(list_id, "", settings, collection, settings, index, rows=rows)
@@ -67,10 +84,7 @@ class LOGEXP_OT_inbetween_range_from_keys(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class LOGEXP_PT_inbetween(bpy.types.Panel):
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "LogExp"
+class LOGEXP_PT_inbetween(_SidebarPanel, bpy.types.Panel):
     bl_label = "In-betweens"
 
     def draw(self, context):
@@ -114,16 +128,8 @@ class LOGEXP_UL_blend_keys(bpy.types.UIList):
         row.prop(item, "weight", text="")
 
 
-class LOGEXP_PT_morph(bpy.types.Panel):
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "LogExp"
+class LOGEXP_PT_morph(_MeshToolPanel, bpy.types.Panel):
     bl_label = "Morph"
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH"
 
     def draw(self, context):
         layout = self.layout
@@ -170,16 +176,8 @@ class LOGEXP_UL_edit_handles(bpy.types.UIList):
         row.prop(item, "control", text="")
 
 
-class LOGEXP_PT_edit(bpy.types.Panel):
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "LogExp"
+class LOGEXP_PT_edit(_MeshToolPanel, bpy.types.Panel):
     bl_label = "Edit"
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH"
 
     def draw(self, context):
         layout = self.layout
@@ -199,16 +197,8 @@ class LOGEXP_PT_edit(bpy.types.Panel):
         draw_cache(layout.box(), s, "logexp.edit_bake")
 
 
-class LOGEXP_PT_cage(bpy.types.Panel):
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "LogExp"
+class LOGEXP_PT_cage(_MeshToolPanel, bpy.types.Panel):
     bl_label = "Cage"
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH"
 
     def draw(self, context):
         layout = self.layout
