@@ -55,18 +55,25 @@ class GradientField:
         h0 = scale * np.cross(unit, p2 - p1)
         h1 = scale * np.cross(unit, p0 - p2)
         self.corner_gradients = np.stack([h0.T, h1.T])  # (2, 3, m) per-component layout
-        f0, f1, f2 = self.faces.T
-        cols = np.arange(m)
-        rows = np.concatenate([f0, f2, f1, f2])
-        cols = np.concatenate([cols, cols, cols + m, cols + m])
-        vals = np.concatenate([np.ones(m), -np.ones(m), np.ones(m), -np.ones(m)])
-        self._scatter = sp.csr_matrix((vals, (rows, cols)), shape=(self.n, 2 * m))
+        self._scatter = self.corner_scatter(0, m)
         if m:
             G = mesh.gradient(V, self.faces)
             weights = np.tile(face_weights, 3)
             self.laplacian = (G.T @ sp.diags(weights) @ G).tocsc()
         else:
             self.laplacian = sp.csc_matrix((self.n, self.n))
+
+    def corner_scatter(self, lo, hi, dtype=np.float64):
+        """The sparse sum ``(n, 2k)`` that turns the products of faces ``lo:hi`` (k of them),
+        corner 0 of every face then corner 1, into their part of ``G^T M T``: face f's
+        corner-k product goes to vertex k with + and to vertex 2 with -."""
+        f0, f1, f2 = self.faces[lo:hi].T
+        k = hi - lo
+        cols = np.arange(k)
+        rows = np.concatenate([f0, f2, f1, f2])
+        cols = np.concatenate([cols, cols, cols + k, cols + k])
+        vals = np.concatenate([np.ones(k), -np.ones(k), np.ones(k), -np.ones(k)])
+        return sp.csr_matrix((vals.astype(dtype), (rows, cols)), shape=(self.n, 2 * k))
 
     def divergence(self, A):
         """Right-hand side ``G^T M T`` (n, 3) for per-face maps.

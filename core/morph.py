@@ -42,11 +42,14 @@ INTERPOLATIONS = ("log-exp", "linear stretch")
 ANCHORINGS = ("barycenter", "vertex")
 TWO_PI = 2.0 * np.pi
 _PARALLEL_FACES = 20000  # below this the thread hand-off costs more than it saves
-# From this many faces the per-frame face products run in float32: measured 23 ms against
-# 38 ms in float64 on 200k faces, positions within 1e-8 of the mesh size of the float64
-# result, below the float32 in which Blender stores them. Sums and solves stay float64.
+# From this many faces the per-frame products run in float32: measured 11.5 ms against 21.5 ms
+# in float64 for the right-hand side of the 200k-face benchmark tube (two threads; one thread:
+# 20 ms against 41 ms), positions within 4e-8 of the mesh size of the float64 result, below
+# the float32 in which Blender stores them. Each half's sparse sum runs in float32 too; the
+# halves are added and solved in float64.
 _FLOAT32_FACES = 20000
 _pool = None
+_NEXT = np.array([2, 3, 1])  # quaternion rows y, z, x: pairs xy, yz, zx
 
 
 def _thread_pool():
@@ -300,8 +303,8 @@ class _Rebuild:
         return out / self.component_mass[:, None]
 
     def positions(self, rhs, t, anchor_positions, component_targets, loose_positions):
-        """Solve for positions given the right-hand side ``G^T M T`` (n, 3)."""
-        rhs = rhs.copy() if self.soft else rhs
+        """Solve for positions given the right-hand side ``G^T M T`` (n, 3) float64, which
+        is used as work space (callers pass a fresh array)."""
         for idx, pc in self.soft:
             target = _path_values(pc, t, len(idx))
             np.add.at(rhs, idx, pc.weight * target)
@@ -309,7 +312,7 @@ class _Rebuild:
         fixed_values = np.concatenate(
             [anchor_positions] + hard_values + [loose_positions]
         ) if (len(self.anchors) + len(self.hard_idx) + len(self.loose)) else np.zeros((0, 3))
-        X = self.solver.solve(rhs, fixed_values)
+        X = self.solver.solve(rhs, fixed_values, overwrite_rhs=True)
         if self.anchoring == "barycenter" and np.any(self.free_components):
             shift = component_targets - self.barycenters(X)
             shift[~self.free_components] = 0.0
@@ -349,6 +352,122 @@ def _usable_faces(poses, faces, rel_tol):
     return keep
 
 
+# ------------------------------------------------------------------ per-frame products
+
+class _FrameKernel:
+    """The right-hand side ``G^T M T(t)`` of a two-key morph at time t.
+
+    On face f the map at time t is ``A_f(t) = R_a(t phi) exp(t psi) S(t)`` and the system
+    needs ``A_f(t) h_fk`` for the face's weighted corner gradients (``GradientField``).
+    Rotations are composed as unit quaternions: with ``psi = theta u``,
+    ``(cos(t phi/2), sin(t phi/2) a) (cos(t theta/2), sin(t theta/2) u)`` is
+    ``sum_j c_j(t) B_j`` for the four products ``c_j`` of those sines and cosines and the
+    fixed quaternions ``B_j = 1, u, a, a u`` -- so one small sum per face gives the whole
+    rotation, exact for any number of turns (the matrix of a quaternion is quadratic in it,
+    so its sign does not matter). For "log-exp" the stretch ``S(t) = E diag(e^(t mu)) E^T``
+    has a fixed rotation E too: ``B_j E`` is folded in when binding, and
+    ``A_f(t) h_k = R(q(t)) (e^(t mu) * (E^T h_k))``. "linear stretch" applies
+    ``R(q(t))`` to ``(1 - t) h_k + t S h_k``.
+
+    Large meshes are split into two halves of contiguous copies, each with its own part of
+    the sparse sum, on two threads (numpy's arithmetic and scipy's sparse products release
+    the GIL); few, large array operations per half keep the threads from queueing for it.
+    """
+
+    def __init__(self, field, phi, axes, psi, mu, E, interpolation):
+        from . import quaternion
+
+        m = len(phi)
+        self.n = field.n
+        self.dtype = np.float32 if m >= _FLOAT32_FACES else np.float64
+        self.linear = interpolation == "linear stretch"
+        theta = np.linalg.norm(psi, axis=1)
+        turning = theta > 0
+        unit = np.where(turning[:, None], psi / np.where(turning, theta, 1.0)[:, None], axes)
+        halves = np.stack([0.5 * phi, 0.5 * theta])  # (2, m)
+        zero = np.zeros((m, 1))
+        basis = np.stack([  # (4 terms, m, 4): 1, u, a, a u (pure quaternions as (0, v))
+            np.broadcast_to([1.0, 0.0, 0.0, 0.0], (m, 4)),
+            np.hstack([zero, unit]),
+            np.hstack([zero, axes]),
+            np.hstack([-np.einsum("md,md->m", axes, unit)[:, None], np.cross(axes, unit)])])
+        h = field.corner_gradients  # (2 corners, 3, m)
+        if self.linear:
+            S = (E * np.exp(mu)[:, None, :]) @ np.swapaxes(E, -1, -2)
+            vectors = np.stack([h, np.einsum("mcd,kdm->kcm", S, h)])  # [t^0 | t^1, k, d, m]
+        else:
+            # E made proper (an eigenvector's sign is free), then folded into B_j as a
+            # quaternion.
+            E = E * np.where(np.linalg.det(E) < 0, -1.0, 1.0)[:, None, None]
+            basis = quaternion.multiply(basis, quaternion.from_matrix(E)[None])
+            vectors = np.einsum("mdi,kdm->ikm", E, h)  # E^T h_k, [eigen i, corner k, m]
+        basis = np.transpose(basis, (0, 2, 1))  # (4 terms, 4 components, m)
+        count = 2 if m >= _PARALLEL_FACES else 1
+        bounds = np.linspace(0, m, count + 1).astype(np.int64)
+        self.parts = []
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            def piece(a):
+                return np.ascontiguousarray(a[..., lo:hi], dtype=self.dtype)
+            self.parts.append({
+                "halves": piece(halves), "basis": piece(basis), "mu": piece(mu.T),
+                "vectors": piece(vectors), "scatter": field.corner_scatter(lo, hi, self.dtype)})
+
+    def _part(self, t, part):
+        """The three coordinate columns of one part's ``G^T M T(t)``, (n,) each."""
+        angles = t * part["halves"]
+        cos, sin = np.cos(angles), np.sin(angles)
+        size = angles.shape[1]
+        coef = np.empty((2, 2, size), dtype=self.dtype)  # [cos|sin of phi, cos|sin of theta]
+        np.multiply(cos[0], cos[1], out=coef[0, 0])
+        np.multiply(cos[0], sin[1], out=coef[0, 1])
+        np.multiply(sin[0], cos[1], out=coef[1, 0])
+        np.multiply(sin[0], sin[1], out=coef[1, 1])
+        q = np.einsum("jn,jqn->qn", coef.reshape(4, size), part["basis"])
+        # The rotation matrix of q (unit up to rounding), entry by entry.
+        sq = q * q
+        twice = q + q
+        wv = q[0] * twice[1:]  # 2 w (x, y, z)
+        cyc = q[1:] * twice[_NEXT]  # 2 (xy, yz, zx)
+        ww, xx, yy, zz = sq
+        R = np.empty((3, 3, size), dtype=self.dtype)
+        a, b = ww - zz, xx - yy
+        np.add(a, b, out=R[0, 0])
+        np.subtract(a, b, out=R[1, 1])
+        np.subtract(ww + zz, xx + yy, out=R[2, 2])
+        np.subtract(cyc[0], wv[2], out=R[0, 1])
+        np.add(cyc[0], wv[2], out=R[1, 0])
+        np.subtract(cyc[1], wv[0], out=R[1, 2])
+        np.add(cyc[1], wv[0], out=R[2, 1])
+        np.subtract(cyc[2], wv[1], out=R[2, 0])
+        np.add(cyc[2], wv[1], out=R[0, 2])
+        if self.linear:
+            Sh = (1 - t) * part["vectors"][0]
+            Sh += t * part["vectors"][1]
+            products = np.einsum("cjn,kjn->ckn", R, Sh)
+        else:
+            scaled = part["vectors"] * np.exp(t * part["mu"])[:, None]
+            products = np.einsum("cjn,jkn->ckn", R, scaled)  # (3 coordinates, 2 corners, n)
+        scatter = part["scatter"]
+        return [scatter @ products[c].reshape(-1) for c in range(3)]
+
+    def rhs(self, t):
+        """``G^T M T(t)``, (n, 3) float64."""
+        t = self.dtype(t)
+        if len(self.parts) == 1:
+            columns, others = self._part(t, self.parts[0]), None
+        else:
+            job = _thread_pool().submit(self._part, t, self.parts[1])
+            columns = self._part(t, self.parts[0])
+            others = job.result()
+        b = np.empty((self.n, 3))
+        for c in range(3):
+            if others is None:
+                b[:, c] = columns[c]
+            else:
+                np.add(columns[c], others[c], out=b[:, c], dtype=np.float64)
+        return b
+
+
 # ------------------------------------------------------------------------ two-key morph
 
 class MorphPlan:
@@ -369,34 +488,9 @@ class MorphPlan:
         self.turn_angles, self.turn_axes, self.remainders = phi, axes, psi
         # The per-face rotation vectors, for inspection: exact where the remainder is zero.
         self.omega = phi[:, None] * axes + psi
-        h = self._rebuild.field.corner_gradients  # (2, 3, m): weighted hat gradients
-        if interpolation == "linear stretch":
-            self._S = (Q * np.exp(mu)[:, None, :]) @ np.swapaxes(Q, -1, -2)
-            # S_f h_fk for both corners, (2, 3, m)
-            self._Sh = np.einsum("mcd,kdm->kcm", self._S, h)
-        else:
-            # Fixed eigenbasis of each stretch, so exp(t Y) h = sum_i e^(t mu_i) q_i (q_i . h)
-            # costs no eigendecomposition per frame.
-            self._mu = np.ascontiguousarray(mu.T)  # (3, m)
-            self._q = np.ascontiguousarray(np.transpose(Q, (1, 2, 0)))  # [d, i] -> (m,)
-            self._beta = np.einsum("mdi,kdm->ikm", Q, h)  # (3 eigen, 2 corners, m)
-        self._h = h
-        self._phi = phi
-        self._axis_T = np.ascontiguousarray(axes.T)
-        a0, a1, a2 = self._axis_T
-        self._axis_outer = (a0 * a0, a1 * a1, a2 * a2, a0 * a1, a0 * a2, a1 * a2)
-        self._psi_T = np.ascontiguousarray(psi.T)
-        if interpolation != "linear stretch":
-            # q_i[d] (q_i . h_k) folded per face, [i, k, d, m]: S(t) h_k = sum_i e^(t mu_i) C_i
-            self._qbeta = np.ascontiguousarray(
-                np.transpose(self._q, (1, 0, 2))[:, None, :, :] * self._beta[:, :, None, :])
-        self._work = np.float32 if len(phi) >= _FLOAT32_FACES else np.float64
-        if self._work is np.float32:
-            for name in ("_phi", "_axis_T", "_psi_T", "_h", "_mu", "_beta", "_q", "_Sh",
-                         "_qbeta"):
-                if hasattr(self, name):
-                    setattr(self, name, getattr(self, name).astype(np.float32))
-            self._axis_outer = tuple(a.astype(np.float32) for a in self._axis_outer)
+        self._stretch = (mu, Q)  # log-stretch eigenvalues and eigenvectors, for face_maps
+        self._kernel = _FrameKernel(self._rebuild.field, phi, axes, psi, mu, Q,
+                                    interpolation)
         self._c0 = self._rebuild.barycenters(source)
         self._c1 = self._rebuild.barycenters(target)
         self._barycenter_paths = barycenter_paths or {}
@@ -409,70 +503,20 @@ class MorphPlan:
         """Number of connected components that move as shapes (loose vertices excluded)."""
         return self._rebuild.components
 
-    def _stretched_gradients(self, t, part):
-        """``S_f(t) h_fk`` for both corners over the faces ``part`` (a slice), (2, 3, m)."""
-        if self.interpolation == "linear stretch":
-            return (1.0 - t) * self._h[:, :, part] + t * self._Sh[:, :, part]
-        e0, e1, e2 = np.exp(t * self._mu[:, part])
-        C = self._qbeta[:, :, :, part]  # [i, k, d]: q_i[d] (q_i . h_k)
-        return e0 * C[0] + e1 * C[1] + e2 * C[2]
-
-    def _face_products_part(self, t, part, out):
-        # A_f(t) h = R_a(t phi) (Q(t) (S(t) h)), each factor applied per component.
-        Sh = self._stretched_gradients(t, part)
-        w = t * self._psi_T[:, part]
-        Q = so3.exp_components(w[0], w[1], w[2])
-        QSh = np.empty_like(Sh)
-        for k in range(2):
-            s0, s1, s2 = Sh[k, 0], Sh[k, 1], Sh[k, 2]
-            for c in range(3):
-                r = Q[c]
-                QSh[k, c] = r[0] * s0 + r[1] * s1 + r[2] * s2
-        angle = t * self._phi[part]
-        cos, sin = np.cos(angle), np.sin(angle)
-        vers = 1.0 - cos
-        a0, a1, a2 = self._axis_T[:, part]
-        xx, yy, zz, xy, xz, yz = (p[part] for p in self._axis_outer)
-        Ra = ((cos + vers * xx, vers * xy - sin * a2, vers * xz + sin * a1),
-              (vers * xy + sin * a2, cos + vers * yy, vers * yz - sin * a0),
-              (vers * xz - sin * a1, vers * yz + sin * a0, cos + vers * zz))
-        for k in range(2):
-            s0, s1, s2 = QSh[k, 0], QSh[k, 1], QSh[k, 2]
-            for c in range(3):
-                r = Ra[c]
-                out[k, c, part] = r[0] * s0 + r[1] * s1 + r[2] * s2
-
-    def face_products(self, t):
-        """``A_f(t) h_fk`` for both corners, (2, 3, m): what the Poisson right-hand side needs
-        of the per-face maps (``A_f(t) = exp(t X_f) S_f(t)``), computed per component.
-
-        numpy's elementwise arithmetic releases the GIL, so large meshes are split in halves
-        computed on two threads (the back-substitution that follows cannot be split so).
-        """
-        m = len(self._phi)
-        t = self._work(t)
-        # Written through a (2, 3, m) view of a float64 (2, m, 3) buffer: the layout the
-        # right-hand side's sparse product reads, so it needs no transposed copy or upcast.
-        out = np.empty((2, m, 3)).transpose(0, 2, 1)
-        if m < _PARALLEL_FACES:
-            self._face_products_part(t, slice(0, m), out)
-            return out
-        half = m // 2
-        pool = _thread_pool()
-        job = pool.submit(self._face_products_part, t, slice(half, m), out)
-        self._face_products_part(t, slice(0, half), out)
-        job.result()
-        return out
-
     def face_maps(self, t):
-        """Per-face maps ``A_f(t)`` at time t, (m, 3, 3) (for inspection; evaluation uses
-        ``face_products``)."""
-        R = so3.exp(t * self._phi[:, None] * self.turn_axes) @ so3.exp(t * self.remainders)
+        """Per-face maps ``A_f(t)`` at time t, (m, 3, 3), in float64 straight from their
+        definition (for inspection; ``evaluate`` uses the faster per-frame products)."""
+        R = so3.exp(t * self.turn_angles[:, None] * self.turn_axes) @ so3.exp(
+            t * self.remainders)
+        mu, Q = self._stretch
+        QT = np.swapaxes(Q, -1, -2)
         if self.interpolation == "linear stretch":
-            return R @ ((1.0 - t) * np.eye(3) + t * self._S)
-        Q = np.transpose(self._q, (2, 0, 1))
-        S = (Q * np.exp(t * self._mu).T[:, None, :]) @ np.swapaxes(Q, -1, -2)
-        return R @ S
+            return R @ ((1.0 - t) * np.eye(3) + t * ((Q * np.exp(mu)[:, None, :]) @ QT))
+        return R @ ((Q * np.exp(t * mu)[:, None, :]) @ QT)
+
+    def rhs(self, t):
+        """The right-hand side ``G^T M T(t)`` (n, 3) that ``evaluate`` solves with."""
+        return self._kernel.rhs(t)
 
     def evaluate(self, t):
         """Positions (n, 3) at time t (0 = source, 1 = target; outside extrapolates)."""
@@ -491,7 +535,7 @@ class MorphPlan:
         def lerp(idx):  # the straight path, only where it is needed
             return (1.0 - t) * self.source[idx] + t * self.target[idx]
 
-        rhs = rb.field.divergence_of_products(self.face_products(t))
+        rhs = self._kernel.rhs(t)
         return rb.positions(rhs, t, lerp(rb.anchors), targets, lerp(rb.loose))
 
 

@@ -61,7 +61,10 @@ class DirichletSolver:
         # values moves to the right-hand side.
         keep = sp.diags(is_free.astype(np.float64))
         self._K = (keep @ L @ keep + sp.diags((~is_free).astype(np.float64))).tocsc()
-        self._coupling = (keep @ L[:, fixed]).tocsr()
+        # Only the free neighbours of fixed vertices couple to them: keep just those rows.
+        coupling = (keep @ L[:, fixed]).tocsr()
+        self._coupled = np.flatnonzero(np.diff(coupling.indptr))
+        self._coupling = coupling[self._coupled]
         if backend not in BACKENDS:
             raise ValueError(f"backend: expected one of {BACKENDS}, got {backend!r}")
         if backend == "auto":
@@ -72,9 +75,14 @@ class DirichletSolver:
             self._factor = (_Cholesky(self._K) if backend == "cholesky"
                             else _SuperLU(self._K))
 
-    def solve(self, rhs, fixed_values):
-        """Solution ``x (n, d)`` for right-hand side ``rhs (n, d)`` and ``fixed_values (k, d)``."""
-        rhs = np.asarray(rhs, dtype=np.float64)
+    def solve(self, rhs, fixed_values, overwrite_rhs=False):
+        """Solution ``x (n, d)`` for right-hand side ``rhs (n, d)`` and ``fixed_values (k, d)``.
+
+        ``overwrite_rhs=True`` lets the solve use a float64 ``rhs`` as its work array (saves a
+        copy per frame; the caller's array then holds the system's right-hand side)."""
+        as_array = np.asarray(rhs, dtype=np.float64)
+        owned = overwrite_rhs or as_array is not rhs  # else the caller's array: copy it
+        rhs = as_array
         squeeze = rhs.ndim == 1
         rhs = rhs.reshape(self.n, -1)
         known = np.asarray(fixed_values, dtype=np.float64).reshape(len(self.fixed),
@@ -83,8 +91,10 @@ class DirichletSolver:
             x = np.empty((self.n, rhs.shape[1]))
             x[self.fixed] = known
         else:
-            b = rhs - self._coupling @ known if len(self.fixed) else rhs.copy()
-            b[self.fixed] = known
+            b = rhs if owned else rhs.copy()
+            if len(self.fixed):
+                b[self._coupled] -= self._coupling @ known
+                b[self.fixed] = known
             x = self._factor.solve(b)
             x[self.fixed] = known  # exactly, not to the factorisation's rounding
         return x[:, 0] if squeeze else x

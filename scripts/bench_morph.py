@@ -154,30 +154,29 @@ def core_part(profile_file=PROFILE_FILE):
 
 
 def _frame_parts(plan, source, target):
-    """The parts of ``plan.evaluate`` timed one by one (private attributes of the plan, read
-    only; an empty dict if they changed)."""
+    """The parts of ``plan.evaluate`` timed one by one: the right-hand side (per-face
+    products and their sparse sum), the positions (solve with fixed values and barycenter
+    placement) and, inside that, the bare back-substitution (private attributes of the plan,
+    read only; an empty dict if they changed)."""
     try:
         rb = plan._rebuild
-        parts = {"products": [], "rhs": [], "positions": [], "lu": []}
+        solver = rb.solver
+        parts = {"rhs": [], "positions": [], "backsub": []}
         for t in FRAME_TS:
             lerp = (1.0 - t) * source + t * target
             targets = (1.0 - t) * plan._c0 + t * plan._c1
-            ms, products = _ms(plan.face_products, t)
-            parts["products"].append(ms)
-            ms, rhs = _ms(rb.field.divergence_of_products, products)
+            ms, rhs = _ms(plan.rhs, t)
             parts["rhs"].append(ms)
-            ms, _ = _ms(rb.positions, rhs, t, lerp[rb.anchors], targets, lerp[rb.loose])
-            parts["positions"].append(ms)
-            solver = rb.solver
-            b = np.asfortranarray(rhs[solver.free])
-            parts["lu"].append(_ms(solver._lu.solve, b)[0])
+            b = rhs.copy()
+            parts["positions"].append(
+                _ms(rb.positions, rhs, t, lerp[rb.anchors], targets, lerp[rb.loose])[0])
+            parts["backsub"].append(_ms(solver._factor.solve, b)[0])
     except (AttributeError, TypeError) as err:
         print(f"[bench_morph] frame parts skipped: the plan's internals changed ({err})")
         return {}
-    return {"morph_frame_face_products_ms_100k": _stats(parts["products"]),
-            "morph_frame_rhs_ms_100k": _stats(parts["rhs"]),
-            "morph_frame_solve_ms_100k": _stats(parts["positions"]),
-            "morph_frame_lu_solve_ms_100k": _stats(parts["lu"])}
+    return {"morph_frame_rhs_ms_100k": _stats(parts["rhs"]),
+            "morph_frame_positions_ms_100k": _stats(parts["positions"]),
+            "morph_frame_backsub_ms_100k": _stats(parts["backsub"])}
 
 
 def _profile(plan, path):

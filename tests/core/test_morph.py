@@ -795,3 +795,74 @@ def test_a_3d_bar_twisted_past_full_turns_keeps_its_sections(turn_deg, keep):
         # The test can fail: principal angles lose the turn and crush the middle.
         principal = morph.prepare_morph(V, T, F, rotation_consistency=False).evaluate(0.5)
         assert (_ring_areas(principal, rings) / rest).min() < 0.5
+
+
+# ------------------------------------------------------------------ the per-frame products
+
+# A frame's right-hand side is computed by composing each face's turn and remainder as
+# quaternions (with the stretch eigenbasis folded in) rather than from the maps. Against the
+# maps straight from their definition (``face_maps``: Rodrigues matrices and the eigen-product,
+# float64) summed by ``GradientField.divergence``, small meshes run in float64 and agree to
+# rounding (measured 6e-16 .. 3.4e-15 of the largest entry); 1e-11 leaves room, and a wrong
+# sign, branch or factor order is of order 1.
+PRODUCTS_RTOL = 1e-11
+# From morph._FLOAT32_FACES faces the products run in float32 on two threads. Each product
+# rounds to 6e-8 relative and a vertex sums a dozen of them, which partly cancel: measured
+# up to 1.4e-6 of the largest entry; 1e-5 leaves room. Positions against the float64 path:
+# measured 3.5e-8 of the bounding-box diagonal (4e-8 on the 200k-face benchmark tube), well
+# within SHAPE_TOL.
+LARGE_RHS_RTOL = 1e-5
+
+
+def twisted_bent_tube(around, along, twist_deg=200.0, bend_deg=150.0):
+    """A capped tube twisted about its axis and then bent: faces both turn and tilt, so
+    every face has a turn about its component's axis and a remainder."""
+    V, F = mm.capped_tube(radius=0.5, length=4.0, around=around, along=along)
+    th = np.radians(twist_deg) * V[:, 0] / 4.0
+    T = V.copy()
+    T[:, 1] = np.cos(th) * V[:, 1] - np.sin(th) * V[:, 2]
+    T[:, 2] = np.sin(th) * V[:, 1] + np.cos(th) * V[:, 2]
+    return V, mm.bend(T, np.radians(bend_deg), 4.0), F
+
+
+PRODUCT_CASES = {
+    "twisted bent tube": lambda: twisted_bent_tube(16, 24),
+    "bar twisted 720": lambda: _twisted_box(720)[:3],
+}
+
+
+@pytest.mark.parametrize("turns", [0, 1])
+@pytest.mark.parametrize("interpolation", morph.INTERPOLATIONS)
+@pytest.mark.parametrize("case", sorted(PRODUCT_CASES))
+def test_frame_products_equal_the_maps_from_their_definition(case, interpolation, turns):
+    from core.gradient_field import GradientField
+
+    V, T, F = PRODUCT_CASES[case]()
+    plan = morph.prepare_morph(V, T, F, interpolation=interpolation, turns=turns)
+    assert np.abs(plan.remainders).max() > 0.01  # the remainder part is exercised
+    field = GradientField(V, F)
+    for t in (-0.5, 0.3, 1.0, 1.7):
+        expected = field.divergence(plan.face_maps(t))
+        err = np.abs(plan.rhs(t) - expected).max() / np.abs(expected).max()
+        assert err <= PRODUCTS_RTOL, (t, err)
+
+
+@pytest.mark.parametrize("interpolation", morph.INTERPOLATIONS)
+def test_large_meshes_take_the_float32_two_thread_path_to_the_same_result(
+        interpolation, monkeypatch):
+    from core.gradient_field import GradientField
+
+    V, T, F = twisted_bent_tube(64, 160)
+    assert len(F) >= max(morph._FLOAT32_FACES, morph._PARALLEL_FACES)
+    fast = morph.prepare_morph(V, T, F, interpolation=interpolation)
+    monkeypatch.setattr(morph, "_FLOAT32_FACES", 10 ** 9)
+    monkeypatch.setattr(morph, "_PARALLEL_FACES", 10 ** 9)
+    exact = morph.prepare_morph(V, T, F, interpolation=interpolation)
+    field = GradientField(V, F)
+    size = bbox_size(V, T)
+    for t in (0.0, 0.35, 1.0, 1.4):
+        expected = field.divergence(exact.face_maps(t))
+        err = np.abs(fast.rhs(t) - expected).max() / np.abs(expected).max()
+        assert err <= LARGE_RHS_RTOL, (t, err)
+        assert np.abs(fast.evaluate(t) - exact.evaluate(t)).max() <= SHAPE_TOL * size, t
+    assert np.abs(fast.evaluate(1.0) - T).max() <= SHAPE_TOL * size

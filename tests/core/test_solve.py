@@ -61,3 +61,23 @@ def test_unanchored_part_is_refused_and_a_penalised_part_accepted():
         solve.DirichletSolver(L, [0, 0, len(V)])
     with pytest.raises(ValueError, match="backend"):
         solve.DirichletSolver(L, [0, len(V)], backend="magic")
+
+
+@pytest.mark.parametrize("backend", ["cholesky", "superlu"])
+def test_right_hand_side_is_kept_unless_overwrite_is_allowed(backend):
+    """Callers' arrays are never changed by default; ``overwrite_rhs=True`` (the morph's
+    per-frame path, which owns its array) gives the same solution."""
+    V, F = grid()
+    L = mesh.cotangent_laplacian(V, F)
+    s = solve.DirichletSolver(L, [3, 140], backend=backend)
+    rhs = np.random.default_rng(2).normal(size=(len(V), 3))
+    kept = rhs.copy()
+    values = np.arange(6.0).reshape(2, 3)
+    x = s.solve(rhs, values)
+    np.testing.assert_array_equal(rhs, kept)
+    y = s.solve(rhs, values, overwrite_rhs=True)
+    np.testing.assert_allclose(y, x, atol=SOLVE_TOL)
+    # A list or float32 input is converted, so the caller's object is never the work array.
+    z = s.solve(kept.astype(np.float32), values, overwrite_rhs=True)
+    np.testing.assert_allclose(z, s.solve(kept.astype(np.float32).astype(np.float64), values),
+                               atol=SOLVE_TOL)
