@@ -55,7 +55,7 @@ def psi(A, b):
     A = _linear(A)
     n = A.shape[-1]
     b = _checks.batch(b, (n,), "b")
-    det = np.linalg.det(A)
+    det = _checks.det(A)
     if np.any(det <= 0):
         bad = int(np.count_nonzero(det <= 0))
         raise ValueError(

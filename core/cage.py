@@ -547,7 +547,7 @@ class CageBinding:
         reference = self._reference_weights @ V
         normal = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
         behind = np.einsum("ij,ij->i", normal, reference - centroid) < 0
-        usable = ~collapsed & behind & (np.linalg.det(A) > 0)
+        usable = ~collapsed & behind & (_checks.det(A) > 0)
         b = (centroid - self._origin) - np.einsum("fij,fj->fi", A, self._rest_centroids
                                                    - self._origin)
         return A, b, usable
@@ -802,7 +802,7 @@ def _store_face_weights(binding, blocks, threads):
 def _prepare_logexp(binding, geo, center, size):
     """Rest frames, reference points for the inversion test and the face tree."""
     V, F = binding.rest_cage, binding.faces
-    binding._rest_frames_inv = np.linalg.inv(mesh.frames(V, F))
+    binding._rest_frames_inv = _checks.inv(mesh.frames(V, F))
     binding._rest_areas = mesh.face_areas(V, F)
     binding._rest_centroids = V[F].mean(axis=1)
     binding._origin = binding._rest_areas @ binding._rest_centroids / binding._rest_areas.sum()

@@ -56,12 +56,18 @@ class GradientField:
         h1 = scale * np.cross(unit, p0 - p2)
         self.corner_gradients = np.stack([h0.T, h1.T])  # (2, 3, m) per-component layout
         self._scatter = self.corner_scatter(0, m)
-        if m:
-            G = mesh.gradient(V, self.faces)
-            weights = np.tile(face_weights, 3)
-            self.laplacian = (G.T @ sp.diags(weights) @ G).tocsc()
-        else:
-            self.laplacian = sp.csc_matrix((self.n, self.n))
+        # G^T M G assembled face by face: entry (a, b) of face f is w_f grad(phi_a).grad(phi_b)
+        # = h_fa . h_fb / w_f (the cotangent stiffness when w_f is the area), summed over
+        # faces; no gradient matrix or sparse product.
+        h = np.stack([h0, h1, -(h0 + h1)])  # (3 corners, m, 3)
+        stiffness = np.einsum("amd,bmd->abm", h, h) / np.where(face_weights > 0,
+                                                               face_weights, 1.0)
+        rows = np.broadcast_to(self.faces.T[:, None, :], (3, 3, m))
+        cols = np.broadcast_to(self.faces.T[None, :, :], (3, 3, m))
+        self.laplacian = sp.csc_matrix(
+            (stiffness.reshape(-1), (rows.reshape(-1), cols.reshape(-1))),
+            shape=(self.n, self.n))
+        self.laplacian = _drop_negligible(self.laplacian)
 
     def corner_scatter(self, lo, hi, dtype=np.float64):
         """The sparse sum ``(n, 2k)`` that turns the products of faces ``lo:hi`` (k of them),
@@ -99,3 +105,20 @@ class GradientField:
         """``G^T M T`` from the products ``A_f h_fk`` for corners k = 0, 1, (2, 3, m')."""
         m = len(self.faces)
         return self._scatter @ np.ascontiguousarray(np.transpose(Ah, (0, 2, 1))).reshape(2 * m, 3)
+
+
+# Entries below this fraction of sqrt(L_ii L_jj) are rounding noise: an edge opposite two
+# right angles (every quad of a rectangular grid split in two) has weight cot 90 + cot 90 = 0,
+# which the sums leave as ~1e-16 instead of 0. Kept, they make the factor denser for nothing:
+# measured 17.9 -> 11.8 ms and 19.7 -> 9.0 ms (two runs) per three-column back-substitution,
+# and 1.22 -> 0.87 s to factor, on the 100k benchmark tube.
+_NEGLIGIBLE = 1e-13
+
+
+def _drop_negligible(L):
+    """``L`` (CSC) without off-diagonal entries that are zero up to rounding."""
+    L = L.tocoo()
+    d = np.sqrt(np.abs(L.diagonal()))
+    keep = (L.row == L.col) | (np.abs(L.data) > _NEGLIGIBLE * d[L.row] * d[L.col])
+    return sp.csc_matrix((L.data[keep], (L.row[keep], L.col[keep])), shape=L.shape)
+

@@ -27,7 +27,7 @@ def split(M):
     """
     M = _checks.batch(M, (4, 4), "M")
     A = M[..., :3, :3]
-    det = np.linalg.det(A)
+    det = _checks.det(A)
     if np.any(det <= 0):
         raise ValueError(
             "transform has a negative or zero scale (det <= 0), which has no rotation-and-"

@@ -73,7 +73,7 @@ def affine_maps(V_from, V_to, F):
     """
     E_from = frames(V_from, F)
     E_to = frames(V_to, F)
-    return E_to @ np.linalg.inv(E_from)
+    return E_to @ _checks.inv(E_from)
 
 
 def vertex_components(n, F):
@@ -149,7 +149,7 @@ def face_distortion(V_rest, V, F):
     if np.any(ok):
         A = affine_maps(V_rest, V, F[ok])
         idx = np.flatnonzero(ok)
-        upright = np.linalg.det(A) > 0  # a flipped face has no stretch logarithm
+        upright = _checks.det(A) > 0  # a flipped face has no stretch logarithm
         idx, A = idx[upright], A[upright]
         R, S = polar.decompose(A)
         angle[idx] = np.linalg.norm(so3.log(R), axis=-1)

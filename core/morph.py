@@ -78,6 +78,21 @@ class PathConstraint:
 
 # ----------------------------------------------------------------- rotation consistency
 
+def _tree_depth(parent):
+    """Hops from every node to its root in a forest of parent pointers (-1 at roots), by
+    pointer jumping: each round adds the ancestor's hops and jumps to its ancestor, so the
+    loop runs log2(depth) vectorised rounds."""
+    hops = (parent >= 0).astype(np.int64)
+    ancestor = parent.copy()
+    live = np.flatnonzero(ancestor >= 0)
+    while live.size:
+        up = ancestor[live]
+        hops[live] += hops[up]  # both right-hand sides read the previous round
+        ancestor[live] = ancestor[up]
+        live = live[ancestor[live] >= 0]
+    return hops
+
+
 def _face_tree(R, adjacency, theta):
     """Spanning trees of the face graph that follow the smallest rotation jumps.
 
@@ -87,7 +102,11 @@ def _face_tree(R, adjacency, theta):
     """
     m = len(R)
     i, j = adjacency[:, 0], adjacency[:, 1]
-    jump = np.linalg.norm(so3.log(np.swapaxes(R[i], -1, -2) @ R[j]), axis=-1)
+    # The angle of R_i^T R_j from |R_i - R_j|_F = 2 sqrt(2) sin(angle / 2): exact, and no
+    # matrix product or log per pair.
+    diff = R[i] - R[j]
+    gap = np.sqrt(np.einsum("pab,pab->p", diff, diff)) / (2.0 * np.sqrt(2.0))
+    jump = 2.0 * np.arcsin(np.minimum(gap, 1.0))
     # Strictly positive weights: the tree then orders every parent before its child.
     graph = sp.coo_matrix((jump + 1e-9, (i, j)), shape=(m, m)).tocsr()
     count, labels = csgraph.connected_components(graph, directed=False)
@@ -95,17 +114,9 @@ def _face_tree(R, adjacency, theta):
     order = np.lexsort((theta, labels))
     first = np.searchsorted(labels[order], np.arange(count))
     roots = order[first]
-    dist, pred, _ = csgraph.dijkstra(graph, directed=False, indices=roots,
-                                     return_predecessors=True, min_only=True)
-    # Hop depth of every face, parents first (sorted by path length).
-    by_dist = np.argsort(dist, kind="stable")
-    pred_list = pred.tolist()
-    depth_list = [0] * m
-    for f in by_dist.tolist():
-        p = pred_list[f]
-        if p >= 0:
-            depth_list[f] = depth_list[p] + 1
-    depth = np.asarray(depth_list)
+    _, pred, _ = csgraph.dijkstra(graph, directed=False, indices=roots,
+                                  return_predecessors=True, min_only=True)
+    depth = _tree_depth(pred)  # scipy marks roots with a negative predecessor
     level_order = np.argsort(depth, kind="stable")
     bounds = np.searchsorted(depth[level_order], np.arange(0, depth.max() + 2))
     levels = [level_order[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]  # [0]: roots
@@ -163,7 +174,7 @@ def consistent_twists(R, adjacency, areas, turns=0):
     m = len(R)
     if m == 0:
         return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
-    omega = so3.log(R)
+    omega = so3.log_trusted(R)
     theta = np.linalg.norm(omega, axis=-1)
     count, labels, pred, levels = _face_tree(R, adjacency, theta)
     unit = omega / np.where(theta > 1e-12, theta, 1.0)[:, None]
@@ -171,7 +182,7 @@ def consistent_twists(R, adjacency, areas, turns=0):
     axes = dominant[labels]
     q = quaternion.from_matrix(R)
     phi = 2.0 * np.arctan2(np.sum(q[:, 1:] * axes, axis=1), q[:, 0])
-    psi = so3.log(np.swapaxes(so3.exp(phi[:, None] * axes), -1, -2) @ R)
+    psi = so3.log_trusted(np.swapaxes(so3.exp(phi[:, None] * axes), -1, -2) @ R)
     for faces in levels[1:]:
         parent = pred[faces]
         phi[faces] += TWO_PI * np.round((phi[parent] - phi[faces]) / TWO_PI)
@@ -200,7 +211,7 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
         phi, psi, axes, labels = consistent_twists(
             R, mesh.face_adjacency(faces), mesh.face_areas(source, faces), turns)
     else:
-        omega = so3.log(R)
+        omega = so3.log_trusted(R)
         phi = np.linalg.norm(omega, axis=-1)
         axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
                         [0.0, 0.0, 1.0])
@@ -398,7 +409,7 @@ class _FrameKernel:
         else:
             # E made proper (an eigenvector's sign is free), then folded into B_j as a
             # quaternion.
-            E = E * np.where(np.linalg.det(E) < 0, -1.0, 1.0)[:, None, None]
+            E = E * np.where(_checks.det(E) < 0, -1.0, 1.0)[:, None, None]
             basis = quaternion.multiply(basis, quaternion.from_matrix(E)[None])
             vectors = np.einsum("mdi,kdm->ikm", E, h)  # E^T h_k, [eigen i, corner k, m]
         basis = np.transpose(basis, (0, 2, 1))  # (4 terms, 4 components, m)

@@ -303,7 +303,7 @@ class PoissonPlan:
                              f"handle, got {M.shape}")
         A, b = affine.from_matrix(M)
         if self._blend == "logexp":
-            det = np.linalg.det(A)
+            det = _checks.det(A)
             if np.any(det <= 0):
                 i = int(np.flatnonzero(det <= 0)[0])
                 raise ValueError(
@@ -364,7 +364,7 @@ def face_distortion(rest_vertices, faces, vertices):
         R, _ = polar.decompose(A)
         angle[keep] = np.linalg.norm(so3.log(R), axis=-1)
         sigma = np.linalg.svd(A, compute_uv=False)
-        det = np.linalg.det(A)
+        det = _checks.det(A)
         with np.errstate(divide="ignore"):
             log_sigma = np.log(sigma)
             log_scale[keep] = np.log(np.abs(det)) / 3.0

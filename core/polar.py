@@ -37,7 +37,7 @@ def decompose_spectral(A):
     U, sigma, Vt = np.linalg.svd(A)
     # For det A < 0, U Vt is a reflection: flip the column of U belonging to the smallest
     # singular value, and that singular value with it, so R is proper and A = R S still holds.
-    flip = np.linalg.det(U) * np.linalg.det(Vt) < 0
+    flip = _checks.det(U) * _checks.det(Vt) < 0
     U = U.copy()
     sigma = sigma.copy()
     U[flip, :, -1] *= -1.0

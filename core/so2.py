@@ -28,7 +28,7 @@ def log(R):
     polar rotation, read with atan2 so it is accurate everywhere.
     """
     R = _checks.batch(R, (2, 2), "R")
-    if np.any(np.linalg.det(R) <= 0):
+    if np.any(_checks.det(R) <= 0):
         raise ValueError("R: det <= 0 (a reflection or a collapse) has no rotation angle")
     theta = np.arctan2(R[..., 1, 0] - R[..., 0, 1], R[..., 0, 0] + R[..., 1, 1])
     # atan2(-0.0, negative) is -pi; the half turn is reported as +pi, inside (-pi, pi].

@@ -71,7 +71,7 @@ def exp_components(x, y, z):
 
 def _check_rotation(R, name="R", tol=1e-6):
     R = _checks.batch(R, (3, 3), name)
-    det = np.linalg.det(R)
+    det = _checks.det(R)
     if np.any(det <= 0):
         idx = np.argwhere(np.atleast_1d(det <= 0))[0]
         raise ValueError(
@@ -94,7 +94,12 @@ def log(R, reference=None):
     (..., 3), the branch ``omega + 2 pi k u`` nearest to it (see ``nearest_branch``).
     Raises ValueError for matrices that are not rotations (det <= 0 or not orthonormal).
     """
-    R = _check_rotation(R)
+    return log_trusted(_check_rotation(R), reference)
+
+
+def log_trusted(R, reference=None):
+    """``log`` without the rotation check, for float64 arrays already known to be rotations
+    (polar factors and their products inside the core): the check is a third of the cost."""
     skew = vee(R)  # sin(theta) * u
     s = np.linalg.norm(skew, axis=-1)
     c = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)

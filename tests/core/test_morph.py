@@ -866,3 +866,26 @@ def test_large_meshes_take_the_float32_two_thread_path_to_the_same_result(
         assert err <= LARGE_RHS_RTOL, (t, err)
         assert np.abs(fast.evaluate(t) - exact.evaluate(t)).max() <= SHAPE_TOL * size, t
     assert np.abs(fast.evaluate(1.0) - T).max() <= SHAPE_TOL * size
+
+
+def test_tree_depth_matches_walking_up_to_the_root(rng):
+    """The pointer-jumping depth of a random forest equals the hop count found by walking
+    each node's parents (scipy marks roots with a negative predecessor)."""
+    n = 500
+    parent = np.full(n, -9999)
+    for v in range(1, n):
+        if rng.random() > 0.05:  # a few extra roots: a forest
+            parent[v] = rng.integers(0, v)
+    order = rng.permutation(n)  # relabel so parents are not always smaller
+    relabel = np.empty(n, dtype=np.int64)
+    relabel[order] = np.arange(n)
+    shuffled = np.full(n, -9999)
+    has = parent >= 0
+    shuffled[relabel[has]] = relabel[parent[has]]
+    walked = np.zeros(n, dtype=np.int64)
+    for v in range(n):
+        u = v
+        while shuffled[u] >= 0:
+            u = shuffled[u]
+            walked[v] += 1
+    np.testing.assert_array_equal(morph._tree_depth(shuffled), walked)
