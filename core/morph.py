@@ -365,7 +365,83 @@ def _usable_faces(poses, faces, rel_tol):
 
 # ------------------------------------------------------------------ per-frame products
 
-class _FrameKernel:
+def _quaternion_products(p, q):
+    """Hamilton products ``p q`` of quaternions stored by component, (4, ...) each."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return np.stack([pw * qw - px * qx - py * qy - pz * qz,
+                     pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx,
+                     pw * qz + px * qy - py * qx + pz * qw])
+
+
+def _rotation_matrices(q):
+    """Rotation matrices (3, 3, n) of quaternions (4, n), unit up to rounding; entry by
+    entry, so no (n, 3, 3) stacking."""
+    sq = q * q
+    twice = q + q
+    wv = q[0] * twice[1:]  # 2 w (x, y, z)
+    cyc = q[1:] * twice[_NEXT]  # 2 (xy, yz, zx)
+    ww, xx, yy, zz = sq
+    R = np.empty((3, 3, q.shape[1]), dtype=q.dtype)
+    a, b = ww - zz, xx - yy
+    np.add(a, b, out=R[0, 0])
+    np.subtract(a, b, out=R[1, 1])
+    np.subtract(ww + zz, xx + yy, out=R[2, 2])
+    np.subtract(cyc[0], wv[2], out=R[0, 1])
+    np.add(cyc[0], wv[2], out=R[1, 0])
+    np.subtract(cyc[1], wv[0], out=R[1, 2])
+    np.add(cyc[1], wv[0], out=R[2, 1])
+    np.subtract(cyc[2], wv[1], out=R[2, 0])
+    np.add(cyc[2], wv[1], out=R[0, 2])
+    return R
+
+
+class _PartedKernel:
+    """A per-frame right-hand side ``G^T M T`` computed over the faces in parts.
+
+    Large meshes are split into two halves of contiguous copies, each with its own part of
+    the sparse sum, on two threads (numpy's arithmetic and scipy's sparse products release
+    the GIL); few, large array operations per half keep the threads from queueing for it.
+    Subclasses compute each part's products ``A_f h_fk`` as (3 coordinates, 2 corners, m').
+    """
+
+    def _split(self, field, dtype, arrays):
+        """Store contiguous per-part copies of ``arrays`` (name -> (..., m) array)."""
+        m = len(field.faces)
+        self.n, self.dtype = field.n, dtype
+        count = 2 if m >= _PARALLEL_FACES else 1
+        bounds = np.linspace(0, m, count + 1).astype(np.int64)
+        self.parts = []
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            part = {name: np.ascontiguousarray(a[..., lo:hi], dtype=dtype)
+                    for name, a in arrays.items()}
+            part["scatter"] = field.corner_scatter(lo, hi, dtype)
+            self.parts.append(part)
+
+    def _columns(self, value, part):
+        products = self._products(value, part)
+        scatter = part["scatter"]
+        return [scatter @ products[c].reshape(-1) for c in range(3)]
+
+    def _rhs(self, value):
+        """``G^T M T``, (n, 3) float64, for the frame's ``value`` (a time or weights)."""
+        if len(self.parts) == 1:
+            columns, others = self._columns(value, self.parts[0]), None
+        else:
+            job = _thread_pool().submit(self._columns, value, self.parts[1])
+            columns = self._columns(value, self.parts[0])
+            others = job.result()
+        b = np.empty((self.n, 3))
+        for c in range(3):
+            if others is None:
+                b[:, c] = columns[c]
+            else:
+                np.add(columns[c], others[c], out=b[:, c], dtype=np.float64)
+        return b
+
+
+class _FrameKernel(_PartedKernel):
     """The right-hand side ``G^T M T(t)`` of a two-key morph at time t.
 
     On face f the map at time t is ``A_f(t) = R_a(t phi) exp(t psi) S(t)`` and the system
@@ -379,18 +455,12 @@ class _FrameKernel:
     has a fixed rotation E too: ``B_j E`` is folded in when binding, and
     ``A_f(t) h_k = R(q(t)) (e^(t mu) * (E^T h_k))``. "linear stretch" applies
     ``R(q(t))`` to ``(1 - t) h_k + t S h_k``.
-
-    Large meshes are split into two halves of contiguous copies, each with its own part of
-    the sparse sum, on two threads (numpy's arithmetic and scipy's sparse products release
-    the GIL); few, large array operations per half keep the threads from queueing for it.
     """
 
     def __init__(self, field, phi, axes, psi, mu, E, interpolation):
         from . import quaternion
 
         m = len(phi)
-        self.n = field.n
-        self.dtype = np.float32 if m >= _FLOAT32_FACES else np.float64
         self.linear = interpolation == "linear stretch"
         theta = np.linalg.norm(psi, axis=1)
         turning = theta > 0
@@ -412,19 +482,11 @@ class _FrameKernel:
             E = E * np.where(_checks.det(E) < 0, -1.0, 1.0)[:, None, None]
             basis = quaternion.multiply(basis, quaternion.from_matrix(E)[None])
             vectors = np.einsum("mdi,kdm->ikm", E, h)  # E^T h_k, [eigen i, corner k, m]
-        basis = np.transpose(basis, (0, 2, 1))  # (4 terms, 4 components, m)
-        count = 2 if m >= _PARALLEL_FACES else 1
-        bounds = np.linspace(0, m, count + 1).astype(np.int64)
-        self.parts = []
-        for lo, hi in zip(bounds[:-1], bounds[1:]):
-            def piece(a):
-                return np.ascontiguousarray(a[..., lo:hi], dtype=self.dtype)
-            self.parts.append({
-                "halves": piece(halves), "basis": piece(basis), "mu": piece(mu.T),
-                "vectors": piece(vectors), "scatter": field.corner_scatter(lo, hi, self.dtype)})
+        self._split(field, np.float32 if m >= _FLOAT32_FACES else np.float64, {
+            "halves": halves, "basis": np.transpose(basis, (0, 2, 1)), "mu": mu.T,
+            "vectors": vectors})
 
-    def _part(self, t, part):
-        """The three coordinate columns of one part's ``G^T M T(t)``, (n,) each."""
+    def _products(self, t, part):
         angles = t * part["halves"]
         cos, sin = np.cos(angles), np.sin(angles)
         size = angles.shape[1]
@@ -433,50 +495,90 @@ class _FrameKernel:
         np.multiply(cos[0], sin[1], out=coef[0, 1])
         np.multiply(sin[0], cos[1], out=coef[1, 0])
         np.multiply(sin[0], sin[1], out=coef[1, 1])
-        q = np.einsum("jn,jqn->qn", coef.reshape(4, size), part["basis"])
-        # The rotation matrix of q (unit up to rounding), entry by entry.
-        sq = q * q
-        twice = q + q
-        wv = q[0] * twice[1:]  # 2 w (x, y, z)
-        cyc = q[1:] * twice[_NEXT]  # 2 (xy, yz, zx)
-        ww, xx, yy, zz = sq
-        R = np.empty((3, 3, size), dtype=self.dtype)
-        a, b = ww - zz, xx - yy
-        np.add(a, b, out=R[0, 0])
-        np.subtract(a, b, out=R[1, 1])
-        np.subtract(ww + zz, xx + yy, out=R[2, 2])
-        np.subtract(cyc[0], wv[2], out=R[0, 1])
-        np.add(cyc[0], wv[2], out=R[1, 0])
-        np.subtract(cyc[1], wv[0], out=R[1, 2])
-        np.add(cyc[1], wv[0], out=R[2, 1])
-        np.subtract(cyc[2], wv[1], out=R[2, 0])
-        np.add(cyc[2], wv[1], out=R[0, 2])
+        R = _rotation_matrices(np.einsum("jn,jqn->qn", coef.reshape(4, size), part["basis"]))
         if self.linear:
             Sh = (1 - t) * part["vectors"][0]
             Sh += t * part["vectors"][1]
-            products = np.einsum("cjn,kjn->ckn", R, Sh)
-        else:
-            scaled = part["vectors"] * np.exp(t * part["mu"])[:, None]
-            products = np.einsum("cjn,jkn->ckn", R, scaled)  # (3 coordinates, 2 corners, n)
-        scatter = part["scatter"]
-        return [scatter @ products[c].reshape(-1) for c in range(3)]
+            return np.einsum("cjn,kjn->ckn", R, Sh)
+        scaled = part["vectors"] * np.exp(t * part["mu"])[:, None]
+        return np.einsum("cjn,jkn->ckn", R, scaled)  # (3 coordinates, 2 corners, n)
 
     def rhs(self, t):
         """``G^T M T(t)``, (n, 3) float64."""
-        t = self.dtype(t)
-        if len(self.parts) == 1:
-            columns, others = self._part(t, self.parts[0]), None
-        else:
-            job = _thread_pool().submit(self._part, t, self.parts[1])
-            columns = self._part(t, self.parts[0])
-            others = job.result()
-        b = np.empty((self.n, 3))
-        for c in range(3):
-            if others is None:
-                b[:, c] = columns[c]
-            else:
-                np.add(columns[c], others[c], out=b[:, c], dtype=np.float64)
-        return b
+        return self._rhs(self.dtype(t))
+
+
+class _BlendKernel(_PartedKernel):
+    """The right-hand side of an N-way blend at weights w.
+
+    On face f the map is ``A_f(w) = R_a1(w_1 phi_1) ... R_aK(w_K phi_K) exp(psi) exp(Y)``
+    with ``psi = sum_k w_k psi_k`` and ``Y = sum_k w_k Y_k``. The rotations are multiplied as
+    quaternions. ``exp(Y) h_k`` is a Taylor series on the two corner vectors, after taking out
+    the mean ``tau = tr(Y) / 3`` (``exp(Y) = e^tau exp(Y - tau I)``) and halving the rest s
+    times until its norm is at most 1; the series is cut where its terms fall below double
+    rounding. No per-face eigendecomposition: a frame took 350 ms with one (numpy's batched
+    ``eigh``) on the 200k-face benchmark tube with two keys. Large meshes run in float32 like
+    the two-key morph; the series' rounding grows like ``e^(2 |Y - tau I|) <= e^2`` times the
+    precision.
+    """
+
+    def __init__(self, field, phi, axes, psi, Y):
+        self.keys = len(phi)
+        self._split(field, np.float32 if phi.shape[1] >= _FLOAT32_FACES else np.float64, {
+            "halves": 0.5 * phi,  # (K, m)
+            "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
+            "psi": np.transpose(psi, (0, 2, 1)),  # (K, 3, m)
+            "Y": np.transpose(Y, (0, 2, 3, 1)),  # (K, 3, 3, m)
+            "h": field.corner_gradients})  # (2, 3, m)
+
+    def _products(self, w, part):
+        q = None
+        for k in np.flatnonzero(w):  # each key's turn, in key order
+            angle = w[k] * part["halves"][k]
+            turn = np.concatenate([np.cos(angle)[None], np.sin(angle) * part["axes"][k]])
+            q = turn if q is None else _quaternion_products(q, turn)
+        psi = np.einsum("k,kdm->dm", w, part["psi"])
+        theta = np.sqrt(np.einsum("dm,dm->m", psi, psi))
+        half = 0.5 * theta
+        scale = np.where(theta > 0, np.sin(half) / np.where(theta > 0, theta, 1.0), 0.5)
+        remainder = np.concatenate([np.cos(half)[None], scale * psi])
+        q = remainder if q is None else _quaternion_products(q, remainder)
+        R = _rotation_matrices(q)
+
+        Y = np.einsum("k,kijm->ijm", w, part["Y"])
+        tau = (Y[0, 0] + Y[1, 1] + Y[2, 2]) / 3.0
+        for i in range(3):
+            Y[i, i] -= tau
+        norm = float(np.sqrt(np.einsum("ijm,ijm->m", Y, Y)).max(initial=0.0))
+        halvings = max(0, int(np.ceil(np.log2(norm)))) if norm > 1.0 else 0
+        if halvings:
+            Y /= 2.0 ** halvings
+            norm /= 2.0 ** halvings
+        terms = _taylor_terms(norm)
+        v = part["h"]
+        for _ in range(2 ** halvings):
+            term, total = v, v.copy()
+            for j in range(1, terms + 1):
+                term = np.einsum("ijm,kjm->kim", Y, term)
+                term *= self.dtype(1.0 / j)
+                total += term
+            v = total
+        v = v * np.exp(tau)
+        return np.einsum("cjn,kjn->ckn", R, v)
+
+    def rhs(self, w):
+        """``G^T M T(w)``, (n, 3) float64."""
+        return self._rhs(np.asarray(w, dtype=self.dtype))
+
+
+def _taylor_terms(norm):
+    """Terms after the first that make the exponential series of a matrix of norm <= 1 exact
+    to double rounding: the remainder after j terms is below ``norm^(j+1) / (j+1)!``."""
+    j, bound = 0, norm
+    while bound > 2.0 ** -56:  # a margin of e for |exp(Y) v| >= |v| / e
+        j += 1
+        bound *= norm / (j + 1)
+    return j
 
 
 # ------------------------------------------------------------------------ two-key morph
@@ -610,6 +712,8 @@ class BlendPlan:
         # Stretch logs Y = Q diag(mu) Q^T, (K, m, 3, 3)
         self._Y = np.stack([(p[3][1] * p[3][0][:, None, :]) @ np.swapaxes(p[3][1], -1, -2)
                             for p in params])
+        self._kernel = _BlendKernel(self._rebuild.field, self._phi, self._axes, self._psi,
+                                    self._Y)
         self._c_basis = self._rebuild.barycenters(basis)
         self._c_keys = np.stack([self._rebuild.barycenters(k) for k in keys])
         self.warnings = []
@@ -621,20 +725,30 @@ class BlendPlan:
         if w.ndim != 1:
             raise ValueError(f"weights: expected shape ({len(self.keys)},), got {w.shape}")
         rb = self._rebuild
-        # Each key's turn about its own axis, in key order, then the blended remainders and
-        # stretches: one-hot weights give each key's map exactly, one key the two-key morph.
-        R = np.broadcast_to(np.eye(3), (self._phi.shape[1], 3, 3))
-        for k in range(len(w)):
-            if w[k] != 0.0:
-                R = R @ so3.exp((w[k] * self._phi[k])[:, None] * self._axes[k])
-        psi = np.tensordot(w, self._psi, axes=1)
-        Y = np.tensordot(w, self._Y, axes=1)
-        A = R @ so3.exp(psi) @ sym.exp(Y)
-        rhs = rb.field.divergence(A)
-        offsets = self.keys - self.basis[None]
-        lerp = self.basis + np.tensordot(w, offsets, axes=1)
+        rhs = self._kernel.rhs(w)
+
+        def lerp(idx):  # the linear blend, only where it is needed
+            return self.basis[idx] + np.tensordot(w, self.keys[:, idx] - self.basis[idx],
+                                                  axes=1)
+
         targets = self._c_basis + np.tensordot(w, self._c_keys - self._c_basis[None], axes=1)
-        return rb.positions(rhs, 0.0, lerp[rb.anchors], targets, lerp[rb.loose])
+        return rb.positions(rhs, 0.0, lerp(rb.anchors), targets, lerp(rb.loose))
+
+    def face_maps(self, weights):
+        """Per-face maps ``A_f(w)``, (m, 3, 3), in float64 straight from their definition:
+        each key's turn about its own axis in key order, then the blended remainder and
+        stretch (one-hot weights give each key's map exactly). For inspection; ``evaluate``
+        uses the faster per-frame products."""
+        w = _checks.batch(weights, (len(self.keys),), "weights")
+        R = np.broadcast_to(np.eye(3), (self._phi.shape[1], 3, 3))
+        for k in np.flatnonzero(w):
+            R = R @ so3.exp((w[k] * self._phi[k])[:, None] * self._axes[k])
+        psi = np.tensordot(w, self._psi, axes=1)
+        return R @ so3.exp(psi) @ sym.exp(np.tensordot(w, self._Y, axes=1))
+
+    def rhs(self, weights):
+        """The right-hand side ``G^T M T(w)`` (n, 3) that ``evaluate`` solves with."""
+        return self._kernel.rhs(_checks.batch(weights, (len(self.keys),), "weights"))
 
 
 def prepare_blend(basis, keys, faces, *, area_weighting=True, rotation_consistency=True,

@@ -889,3 +889,44 @@ def test_tree_depth_matches_walking_up_to_the_root(rng):
             u = shuffled[u]
             walked[v] += 1
     np.testing.assert_array_equal(morph._tree_depth(shuffled), walked)
+
+
+def blend_case():
+    """Three keys of a capped tube: twisted and bent, stretched fivefold along its axis
+    (log-stretch beyond 1, so the stretch series is halved), and waved."""
+    V, T, F = twisted_bent_tube(16, 24)
+    stretched = V * [5.0, 1.0, 1.0]
+    waved = V + 0.2 * np.sin(2.0 * V[:, [2, 0, 1]])
+    return V, [T, stretched, waved], F
+
+
+@pytest.mark.parametrize("weights", [(0.5, 0.5, 0.0), (0.3, 0.8, -0.4), (1.4, 0.0, 0.6),
+                                     (0.0, 1.0, 0.0), (0.0, 0.0, 0.0)])
+def test_blend_products_equal_the_maps_from_their_definition(weights):
+    """The N-way right-hand side (quaternion turns, series for the stretch exponential)
+    against ``face_maps`` (Rodrigues and ``sym.exp`` by eigendecomposition, float64):
+    measured 4e-16 .. 1.2e-15 of the largest entry; PRODUCTS_RTOL as for the two-key
+    morph. The stretched key's log-stretch exceeds 1, so the series is halved."""
+    from core.gradient_field import GradientField
+
+    V, keys, F = blend_case()
+    plan = morph.prepare_blend(V, keys, F)
+    expected = GradientField(V, F).divergence(plan.face_maps(weights))
+    err = np.abs(plan.rhs(weights) - expected).max() / np.abs(expected).max()
+    assert err <= PRODUCTS_RTOL, err
+
+
+def test_large_blends_take_the_float32_two_thread_path_to_the_same_result(monkeypatch):
+    """Positions measured within 2.3e-8 of the size of the float64 path."""
+    V, T, F = twisted_bent_tube(64, 160)
+    keys = [T, V * [2.5, 1.0, 1.0]]
+    assert len(F) >= max(morph._FLOAT32_FACES, morph._PARALLEL_FACES)
+    fast = morph.prepare_blend(V, keys, F)
+    monkeypatch.setattr(morph, "_FLOAT32_FACES", 10 ** 9)
+    monkeypatch.setattr(morph, "_PARALLEL_FACES", 10 ** 9)
+    exact = morph.prepare_blend(V, keys, F)
+    size = bbox_size(V, *keys)
+    for weights in ((0.5, 0.5), (1.0, 0.0), (0.2, 1.3)):
+        assert np.abs(fast.evaluate(weights) - exact.evaluate(weights)).max() <= (
+            SHAPE_TOL * size), weights
+    assert np.abs(fast.evaluate((0.0, 1.0)) - keys[1]).max() <= SHAPE_TOL * size
