@@ -8,8 +8,9 @@ checked against the goals here: the machine has two cores and is shared, so a fi
 measurement to report, not a pass/fail. What is measured:
 
 - core (this process): `prepare_morph` (median of 3), `plan.evaluate(t)` at 15 different t,
-  the parts of one evaluation (per-face products, right-hand side, solve), and numpy's linear
-  blend ``(1 - t) A + t B`` of the same keys as the core baseline;
+  the parts of one evaluation (right-hand side, positions, bare back-substitution), numpy's
+  linear blend ``(1 - t) A + t B`` of the same keys as the core baseline, and the N-way blend
+  of two keys (`prepare_blend`, `evaluate(weights)` at 9 weight pairs);
 - memory (two fresh processes, `--part memory` and `--part tracemalloc`): the peak growth of
   the resident set during one `prepare_morph`, from /proc/self/status (VmHWM, reset through
   /proc/self/clear_refs just before the call, minus VmRSS then), which counts every allocation
@@ -54,6 +55,7 @@ BEND_DEG, TWIST_DEG = 150.0, 180.0
 
 FRAME_TS = np.linspace(0.04, 0.96, 15)  # core evaluations, all different
 WARMUP_TS = (0.5, 0.3, 0.7, 0.1, 0.9)
+BLEND_WEIGHTS = [(w, 1.0 - w) for w in np.linspace(0.05, 0.95, 9)]  # two keys, all different
 PREPARE_REPEATS = 3
 BLENDER_FRAMES = list(range(4, 100, 6))  # 16 frames of 1..100
 BLENDER_WARMUP = [2, 3, 5, 8, 11]
@@ -149,8 +151,21 @@ def core_part(profile_file=PROFILE_FILE):
     linear = [_ms(lambda t: (1.0 - t) * source + t * target, t)[0] for t in FRAME_TS]
     out["linear_core_frame_ms_100k"] = _stats(linear)
     out.update(_frame_parts(plan, source, target))
+    out.update(_blend_frames(morph, source, target, faces))
     notes["profile"] = _profile(plan, profile_file)
     return out, notes
+
+
+def _blend_frames(morph, source, target, faces):
+    """The N-way blend on the same mesh with two keys (the bent tube and a waved one):
+    ``prepare_blend`` once and ``evaluate(weights)`` at BLEND_WEIGHTS (no goal; reported so
+    the blend's frame can be compared with the two-key morph's)."""
+    waved = source + 0.3 * np.sin(source[:, [2, 0, 1]])
+    plan = morph.prepare_blend(source, [target, waved], faces)
+    for w in BLEND_WEIGHTS[:2]:
+        plan.evaluate(w)  # warm-up
+    return {"morph_blend_frame_ms_100k": _stats([_ms(plan.evaluate, w)[0]
+                                                 for w in BLEND_WEIGHTS])}
 
 
 def _frame_parts(plan, source, target):
