@@ -19,7 +19,8 @@ reported and the others still count.
 Writes .bench/results.json, one flat JSON mapping of metric name to number (all modules
 merged, plus ``openblas_coretype_set`` = 1 when OPENBLAS_CORETYPE is set), and .bench/run.json
 with what ran, how long it took and the machine's state (load, OpenBLAS settings and the
-kernel it picked, package versions). Then prints one table: each metric, its value, its goal
+kernel it picked, package versions, and a speed reading taken before each module:
+``machine_speed``). Then prints one table: each metric, its value, its goal
 and the baselines measured in the same run beside it. Goals are reported, never enforced: the
 exit code is 0 exactly when bench_morph ran and returned its metrics.
 """
@@ -176,12 +177,32 @@ def _one_line(err):
 
 # ============================================================================ driver side
 
+def machine_speed():
+    """A quick reading of how fast the (shared) machine is right now: best of 5 for
+    streaming a 24 MB float64 sum and for ``np.sin`` of 100k float32. Over one day here the
+    readings ranged 0.84-1.09 ms and 50-98 us, and frame figures moved with them (a morph
+    frame measured 16.5 ms in a fast spell and 30 ms in a slow one): read the metrics
+    beside the reading taken before their module."""
+    import timeit
+
+    import numpy as np
+
+    big = np.ones(3_000_000)
+    small = np.linspace(0.0, 1.0, 100_000, dtype=np.float32)
+    stream = min(timeit.repeat(big.sum, number=10, repeat=5)) / 10
+    trig = min(timeit.repeat(lambda: np.sin(small), number=100, repeat=5)) / 100
+    return {"stream_24mb_ms": 1e3 * stream, "sin_100k_us": 1e6 * trig}
+
+
 def run_module(name, timeout):
     """Run one module in a fresh interpreter; its output goes straight to the terminal."""
     path = os.path.join(SCRIPTS_DIR, name + ".py")
     if not os.path.isfile(path):
         return {"module": name, "status": "absent"}
+    speed = machine_speed()
     print(f"\n=== {name} " + "=" * max(0, 66 - len(name)), flush=True)
+    print(f"machine speed before: 24 MB sum {speed['stream_24mb_ms']:.2f} ms, sin of 100k "
+          f"float32 {speed['sin_100k_us']:.0f} us", flush=True)
     with tempfile.TemporaryDirectory(prefix="logexp_bench_") as tmp:
         answer_path = os.path.join(tmp, "answer.json")
         cmd = [sys.executable, os.path.abspath(__file__), "--child", name,
@@ -196,7 +217,8 @@ def run_module(name, timeout):
             _kill_group(proc)
             print(f"=== {name}: timed out after {timeout:.0f} s", flush=True)
             return {"module": name, "status": "timed out",
-                    "error": f"no answer within {timeout:.0f} s", "seconds": timeout}
+                    "error": f"no answer within {timeout:.0f} s", "seconds": timeout,
+                    "speed": speed}
         except BaseException:
             _kill_group(proc)
             raise
@@ -209,6 +231,7 @@ def run_module(name, timeout):
                       "error": f"exited with code {code} and left no answer"}
     answer["exit_code"] = code
     answer["seconds"] = seconds
+    answer["speed"] = speed
     if answer.get("status") == "ok" and code != 0:
         answer["status"] = "failed"
         answer["error"] = f"exited with code {code} after answering"
@@ -397,7 +420,8 @@ def main(argv=None):
     info["loadavg_after"] = list(os.getloadavg())
     info["seconds"] = time.perf_counter() - started
     info["modules"] = {a["module"]: {k: a[k] for k in ("status", "error", "seconds",
-                                                       "exit_code", "dropped") if k in a}
+                                                       "exit_code", "dropped", "speed")
+                                     if k in a}
                        for a in answers}
     info["clashes"] = clashes
     with open(RUN_FILE, "w", encoding="utf-8") as fh:
