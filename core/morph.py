@@ -514,12 +514,12 @@ class _BlendKernel(_PartedKernel):
     On face f the map is ``A_f(w) = R_a1(w_1 phi_1) ... R_aK(w_K phi_K) exp(psi) exp(Y)``
     with ``psi = sum_k w_k psi_k`` and ``Y = sum_k w_k Y_k``. The rotations are multiplied as
     quaternions. ``exp(Y) h_k`` is a Taylor series on the two corner vectors, after taking out
-    the mean ``tau = tr(Y) / 3`` (``exp(Y) = e^tau exp(Y - tau I)``) and halving the rest s
-    times until its norm is at most 1; the series is cut where its terms fall below double
-    rounding. No per-face eigendecomposition: a frame took 350 ms with one (numpy's batched
-    ``eigh``) on the 200k-face benchmark tube with two keys. Large meshes run in float32 like
-    the two-key morph; the series' rounding grows like ``e^(2 |Y - tau I|) <= e^2`` times the
-    precision.
+    the mean ``tau = tr(Y) / 3`` (``exp(Y) = e^tau exp(Y - tau I)``); the series is cut
+    where its terms fall below double rounding. A per-face eigendecomposition for every face
+    made a frame 350 ms (numpy's batched ``eigh``, 200k faces, two keys); only faces whose
+    ``|Y - tau I|`` exceeds ``_SERIES_NORM`` take it (one pinched face in a key must not slow
+    every face down). Large meshes run in float32 like the two-key morph; the series'
+    rounding grows like ``e^(2 |Y - tau I|) <= e^2`` times the precision.
     """
 
     def __init__(self, field, phi, axes, psi, Y):
@@ -549,26 +549,43 @@ class _BlendKernel(_PartedKernel):
         tau = (Y[0, 0] + Y[1, 1] + Y[2, 2]) / 3.0
         for i in range(3):
             Y[i, i] -= tau
-        norm = float(np.sqrt(np.einsum("ijm,ijm->m", Y, Y)).max(initial=0.0))
-        halvings = max(0, int(np.ceil(np.log2(norm)))) if norm > 1.0 else 0
-        if halvings:
-            Y /= 2.0 ** halvings
-            norm /= 2.0 ** halvings
-        terms = _taylor_terms(norm)
-        v = part["h"]
-        for _ in range(2 ** halvings):
-            term, total = v, v.copy()
-            for j in range(1, terms + 1):
-                term = np.einsum("ijm,kjm->kim", Y, term)
-                term *= self.dtype(1.0 / j)
-                total += term
-            v = total
+        norms = np.sqrt(np.einsum("ijm,ijm->m", Y, Y))
+        h = part["h"]
+        if norms.max(initial=0.0) <= _SERIES_NORM:  # the common case: one series for all
+            v = self._series(Y, h, float(norms.max(initial=0.0)))
+        else:
+            # Strongly stretched faces (a pinched face in a key) would make every face pay
+            # for their halvings: they take the eigendecomposition, the rest the series.
+            v = np.empty_like(h)
+            low = norms <= _SERIES_NORM
+            # (a mask on the last axis leaves it strided: einsum is 15x slower on that)
+            v[..., low] = self._series(np.ascontiguousarray(Y[..., low]),
+                                       np.ascontiguousarray(h[..., low]),
+                                       float(norms[low].max(initial=0.0)))
+            high = ~low
+            Yh = np.moveaxis(Y[..., high], -1, 0).astype(np.float64)
+            v[..., high] = np.einsum("mij,kjm->kim", sym.exp(Yh), h[..., high])
         v = v * np.exp(tau)
         return np.einsum("cjn,kjn->ckn", R, v)
+
+    def _series(self, Y, v, norm):
+        """``exp(Y) v`` for traceless Y (3, 3, m) of norm <= ``norm`` <= 1 and vectors
+        (2, 3, m): the Taylor series, cut where its terms fall below double rounding."""
+        term, total = v, v.copy()
+        for j in range(1, _taylor_terms(norm) + 1):
+            term = np.einsum("ijm,kjm->kim", Y, term)
+            term *= self.dtype(1.0 / j)
+            total += term
+        return total
 
     def rhs(self, w):
         """``G^T M T(w)``, (n, 3) float64."""
         return self._rhs(np.asarray(w, dtype=self.dtype))
+
+
+# Faces whose traceless log-stretch is larger than this (stretched more than e^1.22 = 3.4
+# times along one direction) take an eigendecomposition instead of the series.
+_SERIES_NORM = 1.0
 
 
 def _taylor_terms(norm):

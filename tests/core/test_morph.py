@@ -893,20 +893,26 @@ def test_tree_depth_matches_walking_up_to_the_root(rng):
 
 def blend_case():
     """Three keys of a capped tube: twisted and bent, stretched fivefold along its axis
-    (log-stretch beyond 1, so the stretch series is halved), and waved."""
+    (the side faces' traceless log-stretch exceeds 1, so they take the eigendecomposition
+    while the caps take the series), and waved."""
     V, T, F = twisted_bent_tube(16, 24)
     stretched = V * [5.0, 1.0, 1.0]
     waved = V + 0.2 * np.sin(2.0 * V[:, [2, 0, 1]])
-    return V, [T, stretched, waved], F
+    pinched = V.copy()
+    ring = np.abs(V[:, 0] - 2.0) < 1e-9  # the middle ring, drawn to 2% of its radius
+    pinched[ring, 1:] *= 0.02
+    return V, [T, stretched, waved, pinched], F
 
 
-@pytest.mark.parametrize("weights", [(0.5, 0.5, 0.0), (0.3, 0.8, -0.4), (1.4, 0.0, 0.6),
-                                     (0.0, 1.0, 0.0), (0.0, 0.0, 0.0)])
+@pytest.mark.parametrize("weights", [(0.5, 0.5, 0.0, 0.0), (0.3, 0.8, -0.4, 0.0),
+                                     (1.4, 0.0, 0.6, 0.0), (0.0, 1.0, 0.0, 0.0),
+                                     (0.2, 0.0, 0.3, 0.7), (0.0, 0.0, 0.0, 0.0)])
 def test_blend_products_equal_the_maps_from_their_definition(weights):
     """The N-way right-hand side (quaternion turns, series for the stretch exponential)
     against ``face_maps`` (Rodrigues and ``sym.exp`` by eigendecomposition, float64):
     measured 4e-16 .. 1.2e-15 of the largest entry; PRODUCTS_RTOL as for the two-key
-    morph. The stretched key's log-stretch exceeds 1, so the series is halved."""
+    morph. Weights on the stretched key send its side faces through the eigendecomposition
+    and the rest through the series; so do the faces around the pinched ring."""
     from core.gradient_field import GradientField
 
     V, keys, F = blend_case()
