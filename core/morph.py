@@ -197,7 +197,8 @@ def consistent_twists(R, adjacency, areas, turns=0):
     return phi, psi, axes, labels
 
 
-def face_twist_parameters(source, target, faces, rotation_consistency=True, turns=0):
+def face_twist_parameters(source, target, faces, rotation_consistency=True, turns=0,
+                          before_svd=None):
     """Per-face turn, remainder and stretch of the maps source -> target (two-key morph).
 
     Returns ``phi (m,)``, ``psi (m, 3)``, ``axes (m, 3)``, ``(mu (m, 3), Q (m, 3, 3))``,
@@ -206,6 +207,8 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
     shown to fold.
     """
     A = mesh.affine_maps(source, target, faces)
+    if before_svd is not None:
+        before_svd()  # e.g. start a factorisation that can run beside the SVD
     R, sigma, Q = polar.decompose_spectral(A)
     if rotation_consistency:
         phi, psi, axes, labels = consistent_twists(
@@ -226,6 +229,8 @@ class _Rebuild:
     """Positions from per-face maps over the source mesh, with per-component placement."""
 
     def __init__(self, source, faces, keep, area_weighting, anchoring, path_constraints):
+        """The solver is built but not yet factored: callers start the factorisation right
+        before their SVDs (``solver.factor_in_background``) and ``solver.wait()`` after."""
         n = len(source)
         self.n = n
         self.field = GradientField(source, faces, keep=keep, area_weighted=area_weighting)
@@ -299,7 +304,7 @@ class _Rebuild:
         self.anchor_component = np.flatnonzero(needs_anchor)
         fixed = np.concatenate([self.anchors, hard_idx, self.loose])
         soft_idx = np.concatenate([s[0] for s in soft]) if soft else None
-        self.solver = DirichletSolver(L, fixed, grounded=soft_idx)
+        self.solver = DirichletSolver(L, fixed, grounded=soft_idx, factor=False)
         self._fixed_layout = (len(self.anchors), len(hard_idx))
 
     def barycenters(self, X):
@@ -614,7 +619,8 @@ class MorphPlan:
                                  path_constraints)
         kept = self._rebuild.field.faces
         phi, psi, axes, (mu, Q), self.face_components = face_twist_parameters(
-            source, target, kept, rotation_consistency, turns)
+            source, target, kept, rotation_consistency, turns,
+            before_svd=self._rebuild.solver.factor_in_background)
         self.turn_angles, self.turn_axes, self.remainders = phi, axes, psi
         # The per-face rotation vectors, for inspection: exact where the remainder is zero.
         self.omega = phi[:, None] * axes + psi
@@ -623,6 +629,7 @@ class MorphPlan:
                                     interpolation)
         self._c0 = self._rebuild.barycenters(source)
         self._c1 = self._rebuild.barycenters(target)
+        self._rebuild.solver.wait()
         self._barycenter_paths = barycenter_paths or {}
         self.warnings = []
         if self.excluded_faces:
@@ -721,8 +728,10 @@ class BlendPlan:
         self.excluded_faces = int((~keep).sum())
         self._rebuild = _Rebuild(basis, faces, keep, area_weighting, "barycenter", [])
         kept = self._rebuild.field.faces
-        params = [face_twist_parameters(basis, key, kept, rotation_consistency)
-                  for key in keys]
+        start = self._rebuild.solver.factor_in_background
+        params = [face_twist_parameters(basis, key, kept, rotation_consistency,
+                                        before_svd=start if i == 0 else None)
+                  for i, key in enumerate(keys)]
         self._phi = np.stack([p[0] for p in params])  # (K, m)
         self._psi = np.stack([p[1] for p in params])  # (K, m, 3)
         self._axes = np.stack([p[2] for p in params])  # (K, m, 3)
@@ -733,6 +742,7 @@ class BlendPlan:
                                     self._Y)
         self._c_basis = self._rebuild.barycenters(basis)
         self._c_keys = np.stack([self._rebuild.barycenters(k) for k in keys])
+        self._rebuild.solver.wait()
         self.warnings = []
         if self.excluded_faces:
             self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")

@@ -27,9 +27,11 @@ class DirichletSolver:
     grounded : (j,) int, optional; vertices whose row carries a penalty on the diagonal
         (soft constraints), which makes their part definite without a fixed vertex
     backend : "auto" (Cholesky when cholespy is available), "cholesky" or "superlu"
+    factor : False to leave the factorisation for ``factor_in_background`` (or the first
+        ``solve``)
     """
 
-    def __init__(self, L, fixed, grounded=None, backend="auto"):
+    def __init__(self, L, fixed, grounded=None, backend="auto", factor=True):
         L = sp.csc_matrix(L, dtype=np.float64)
         n = L.shape[0]
         if L.shape != (n, n):
@@ -71,9 +73,33 @@ class DirichletSolver:
             backend = "cholesky" if _cholespy() is not None else "superlu"
         self.backend = backend
         self._factor = None
-        if self.free.size:
-            self._factor = (_Cholesky(self._K) if backend == "cholesky"
-                            else _SuperLU(self._K))
+        self._pending = None
+        if factor:
+            self.wait()
+
+    def factor_in_background(self):
+        """Start the factorisation on a worker thread; ``wait()`` (or the first ``solve``)
+        joins it and raises its errors. The factorisation holds the GIL, so this only pays
+        when the caller goes straight into numpy work that releases it: a bind's batched SVD
+        of the face maps (``prepare_morph`` of the 100k benchmark tube: median 2.21 -> 1.88 s,
+        five binds each way, interleaved)."""
+        if self._factor is None and self._pending is None and self.free.size:
+            from concurrent.futures import ThreadPoolExecutor
+
+            pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="logexp-factor")
+            self._pending = pool.submit(self._make_factor)
+            pool.shutdown(wait=False)
+
+    def wait(self):
+        """Make sure the factorisation exists; raises ValueError if it failed."""
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            self._factor = pending.result()
+        elif self._factor is None and self.free.size:
+            self._factor = self._make_factor()
+
+    def _make_factor(self):
+        return _Cholesky(self._K) if self.backend == "cholesky" else _SuperLU(self._K)
 
     def solve(self, rhs, fixed_values, overwrite_rhs=False):
         """Solution ``x (n, d)`` for right-hand side ``rhs (n, d)`` and ``fixed_values (k, d)``.
@@ -87,6 +113,7 @@ class DirichletSolver:
         rhs = rhs.reshape(self.n, -1)
         known = np.asarray(fixed_values, dtype=np.float64).reshape(len(self.fixed),
                                                                     rhs.shape[1])
+        self.wait()
         if self._factor is None:
             x = np.empty((self.n, rhs.shape[1]))
             x[self.fixed] = known

@@ -81,3 +81,31 @@ def test_right_hand_side_is_kept_unless_overwrite_is_allowed(backend):
     z = s.solve(kept.astype(np.float32), values, overwrite_rhs=True)
     np.testing.assert_allclose(z, s.solve(kept.astype(np.float32).astype(np.float64), values),
                                atol=SOLVE_TOL)
+
+
+@pytest.mark.parametrize("backend", ["cholesky", "superlu"])
+def test_background_factorisation_solves_like_the_immediate_one(backend):
+    V, F = grid()
+    L = mesh.cotangent_laplacian(V, F)
+    rhs = np.random.default_rng(4).normal(size=(len(V), 3))
+    values = np.ones((2, 3))
+    now = solve.DirichletSolver(L, [5, 77], backend=backend).solve(rhs, values)
+    later = solve.DirichletSolver(L, [5, 77], backend=backend, factor=False)
+    later.factor_in_background()
+    np.testing.assert_allclose(later.solve(rhs, values), now, atol=SOLVE_TOL)
+    # Never started: the first solve factors.
+    lazy = solve.DirichletSolver(L, [5, 77], backend=backend, factor=False)
+    np.testing.assert_allclose(lazy.solve(rhs, values), now, atol=SOLVE_TOL)
+
+
+def test_background_factorisation_reports_its_failure_at_wait():
+    """A matrix that is not positive definite fails in the worker; wait() raises the same
+    ValueError the immediate factorisation raises."""
+    V, F = grid()
+    L = -mesh.cotangent_laplacian(V, F)
+    with pytest.raises(ValueError, match="not positive definite"):
+        solve.DirichletSolver(L, [0], backend="cholesky")
+    later = solve.DirichletSolver(L, [0], backend="cholesky", factor=False)
+    later.factor_in_background()
+    with pytest.raises(ValueError, match="not positive definite"):
+        later.wait()
