@@ -180,9 +180,8 @@ def _one_line(err):
 def machine_speed():
     """A quick reading of how fast the (shared) machine is right now: best of 5 for
     streaming a 24 MB float64 sum and for ``np.sin`` of 100k float32. Over one day here the
-    readings ranged 0.84-1.09 ms and 50-98 us, and frame figures moved with them (a morph
-    frame measured 16.5 ms in a fast spell and 30 ms in a slow one): read the metrics
-    beside the reading taken before their module."""
+    readings ranged 0.84-1.17 ms and 49-99 us while a morph frame measured 16-31 ms: the
+    reading shows a busy host, though not every slow spell shows in it."""
     import timeit
 
     import numpy as np
