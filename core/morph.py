@@ -371,7 +371,9 @@ def _usable_faces(poses, faces, rel_tol):
 # ------------------------------------------------------------------ per-frame products
 
 def _quaternion_products(p, q):
-    """Hamilton products ``p q`` of quaternions stored by component, (4, ...) each."""
+    """Hamilton products ``p q`` of quaternions stored by component, (4, ...) each: the
+    per-frame counterpart of ``quaternion.multiply`` (components first, no input checks and
+    no float64 conversion, so float32 halves stay float32)."""
     pw, px, py, pz = p
     qw, qx, qy, qz = q
     return np.stack([pw * qw - px * qx - py * qy - pz * qz,
@@ -382,7 +384,7 @@ def _quaternion_products(p, q):
 
 def _rotation_matrices(q):
     """Rotation matrices (3, 3, n) of quaternions (4, n), unit up to rounding; entry by
-    entry, so no (n, 3, 3) stacking."""
+    entry, so no (n, 3, 3) stacking (``quaternion.as_matrix`` for per-frame layouts)."""
     sq = q * q
     twice = q + q
     wv = q[0] * twice[1:]  # 2 w (x, y, z)
@@ -528,7 +530,6 @@ class _BlendKernel(_PartedKernel):
     """
 
     def __init__(self, field, phi, axes, psi, Y):
-        self.keys = len(phi)
         self._split(field, np.float32 if phi.shape[1] >= _FLOAT32_FACES else np.float64, {
             "halves": 0.5 * phi,  # (K, m)
             "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
