@@ -119,13 +119,6 @@ def split_stretch(Y):
     return scale, Y - scale[..., None, None] * np.eye(n)
 
 
-def join_stretch(scale, stretch):
-    """Inverse of ``split_stretch``: ``scale * I + stretch``."""
-    stretch = _linear(stretch, "stretch")
-    scale = _checks.scalar_batch(scale, "scale")
-    return scale[..., None, None] * np.eye(stretch.shape[-1]) + stretch
-
-
 def to_matrix(A, b):
     """Homogeneous (..., n+1, n+1) matrices of ``(A, b)``."""
     A = _linear(A)

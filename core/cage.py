@@ -1,7 +1,7 @@
 """Cage deformation: a closed low-poly cage moves the points it encloses.
 
 ``bind(points, cage_vertices, cage_faces, method)`` computes per-point weights once;
-``CageBinding.deform(cage_vertices)`` then maps the rest points for every new cage pose.
+``CageBinding.evaluate(cage_vertices)`` then maps the rest points for every new cage pose.
 
 Methods
 -------
@@ -43,7 +43,7 @@ faces. ``cutoff=None`` keeps the plain shares.
 
 Rotations are made consistent before blending: faces are visited along a breadth-first tree
 of the face adjacency, and each face's rotation vector takes the branch (``so3.nearest_branch``)
-nearest to its parent's plus the offset the two had in the previous deform call (at bind:
+nearest to its parent's plus the offset the two had in the previous evaluate call (at bind:
 rest, zero), so rigid motions past 180 degrees stay rigid and a cage spun over frames keeps
 turning instead of flipping back.
 
@@ -397,7 +397,7 @@ def _logexp_points(blended, center, x, origin, strengths, out):
 
 
 class CageBinding:
-    """Weights of points bound to a cage; ``deform`` maps them for new cage poses.
+    """Weights of points bound to a cage; ``evaluate`` maps them for new cage poses.
 
     Attributes
     ----------
@@ -405,7 +405,7 @@ class CageBinding:
     rest_points : (n, 3) the bound points; rest_cage : (nv, 3); faces : (nf, 3) outward
     outside : (n,) bool, points outside the cage at bind time
     on_cage : (n,) bool, points on the cage surface (within 1e-12 of the cage size)
-    warnings : list of str from bind; last_warnings : list of str from the last deform
+    warnings : list of str from bind; last_warnings : list of str from the last evaluate
     """
 
     def __init__(self, method, points, cage_vertices, cage_faces, options):
@@ -466,7 +466,7 @@ class CageBinding:
             )
         return _checks.batch(V, (3,), "cage_vertices")
 
-    def deform(self, cage_vertices, **strengths):
+    def evaluate(self, cage_vertices, **strengths):
         """Deformed points (n, 3) for a new pose of the cage (nv, 3).
 
         Strengths (method "logexp" only): ``rotation``, ``scale``, ``stretch``, each a scalar
@@ -530,7 +530,7 @@ class CageBinding:
         return 1.0, arr
 
     def reset_tracking(self):
-        """Forget the rotation branches of earlier ``deform`` calls: the next call starts from
+        """Forget the rotation branches of earlier ``evaluate`` calls: the next call starts from
         the rest cage, as after Bind. Call it before replaying a frame range from its start, so
         the result does not depend on what was deformed before."""
         if hasattr(self, "_previous_logs"):
@@ -657,7 +657,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
     threads : worker threads for the bind (default: up to 2)
     progress : callable(fraction in [0, 1]) called after each chunk, or None
     options : method "logexp": ``cutoff=(lo, hi)`` or None, default strengths ``rotation``,
-        ``scale``, ``stretch`` for ``deform``
+        ``scale``, ``stretch`` for ``evaluate``
 
     Returns
     -------

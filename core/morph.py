@@ -2,8 +2,8 @@
 
 For each triangle the linear map ``A_f = E_target E_source^-1`` (fourth-vertex frames) is split
 by the parametrization map into a rotation ``exp(X_f)`` and a stretch ``exp(Y_f)``. At time t
-the face wants ``exp(t X_f) exp(t Y_f)`` ("log-exp") or ``exp(t X_f) ((1 - t) I + t S_f)``
-("linear stretch", Alexa et al. 2000); one Poisson solve over the source mesh finds the
+the face wants ``exp(t X_f) exp(t Y_f)`` ("logexp") or ``exp(t X_f) ((1 - t) I + t S_f)``
+("linear_stretch", Alexa et al. 2000); one Poisson solve over the source mesh finds the
 positions whose gradients match best (Xu et al. 2005). The matrix is the source's cotangent
 Laplacian: it is factored once, so a frame costs per-face arithmetic plus a back-substitution.
 
@@ -23,7 +23,7 @@ axis and a small remainder (see ``consistent_twists``), and interpolated as
 ``exp(t X_f)``; where they also tilt (a twisted bar), it keeps whole turns that no branch of
 ``log R_f`` can express.
 
-N-way blending (``prepare_blend``) uses the same machinery with the parameters of several
+N-way blending (``bind_blend``) uses the same machinery with the parameters of several
 keys relative to the basis: each key's turn ``R_ak(w_k phi_fk)`` in key order, then
 ``exp(sum_k w_k log Q_fk) exp(sum_k w_k Y_fk)``.
 """
@@ -38,8 +38,7 @@ from . import _checks, mesh, polar, so3, sym
 from .gradient_field import GradientField
 from .solve import DirichletSolver
 
-INTERPOLATIONS = ("log-exp", "linear stretch")
-ANCHORINGS = ("barycenter", "vertex")
+INTERPOLATIONS = ("logexp", "linear_stretch")
 TWO_PI = 2.0 * np.pi
 _PARALLEL_FACES = 20000  # below this the thread hand-off costs more than it saves
 # From this many faces the per-frame products run in float32: measured 11.5 ms against 21.5 ms
@@ -228,7 +227,7 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
 class _Rebuild:
     """Positions from per-face maps over the source mesh, with per-component placement."""
 
-    def __init__(self, source, faces, keep, area_weighting, anchoring, path_constraints):
+    def __init__(self, source, faces, keep, area_weighting, path_constraints):
         """The solver is built but not yet factored: callers start the factorisation right
         before their SVDs (``solver.factor_in_background``) and ``solver.wait()`` after."""
         n = len(source)
@@ -300,7 +299,6 @@ class _Rebuild:
         first_vertex = np.full(self.components, -1, dtype=np.int64)
         first_vertex[self.vertex_component[::-1]] = self.used[::-1]
         self.anchors = first_vertex[needs_anchor]
-        self.anchoring = anchoring
         self.anchor_component = np.flatnonzero(needs_anchor)
         fixed = np.concatenate([self.anchors, hard_idx, self.loose])
         soft_idx = np.concatenate([s[0] for s in soft]) if soft else None
@@ -329,7 +327,7 @@ class _Rebuild:
             [anchor_positions] + hard_values + [loose_positions]
         ) if (len(self.anchors) + len(self.hard_idx) + len(self.loose)) else np.zeros((0, 3))
         X = self.solver.solve(rhs, fixed_values, overwrite_rhs=True)
-        if self.anchoring == "barycenter" and np.any(self.free_components):
+        if np.any(self.free_components):
             shift = component_targets - self.barycenters(X)
             shift[~self.free_components] = 0.0
             if self.components == 1 and len(self.used) == self.n:
@@ -458,9 +456,9 @@ class _FrameKernel(_PartedKernel):
     ``sum_j c_j(t) B_j`` for the four products ``c_j`` of those sines and cosines and the
     fixed quaternions ``B_j = 1, u, a, a u`` -- so one small sum per face gives the whole
     rotation, exact for any number of turns (the matrix of a quaternion is quadratic in it,
-    so its sign does not matter). For "log-exp" the stretch ``S(t) = E diag(e^(t mu)) E^T``
+    so its sign does not matter). For "logexp" the stretch ``S(t) = E diag(e^(t mu)) E^T``
     has a fixed rotation E too: ``B_j E`` is folded in when binding, and
-    ``A_f(t) h_k = R(q(t)) (e^(t mu) * (E^T h_k))``. "linear stretch" applies
+    ``A_f(t) h_k = R(q(t)) (e^(t mu) * (E^T h_k))``. "linear_stretch" applies
     ``R(q(t))`` to ``(1 - t) h_k + t S h_k``.
     """
 
@@ -468,7 +466,7 @@ class _FrameKernel(_PartedKernel):
         from . import quaternion
 
         m = len(phi)
-        self.linear = interpolation == "linear stretch"
+        self.linear = interpolation == "linear_stretch"
         theta = np.linalg.norm(psi, axis=1)
         turning = theta > 0
         unit = np.where(turning[:, None], psi / np.where(turning, theta, 1.0)[:, None], axes)
@@ -610,14 +608,12 @@ class MorphPlan:
     """A prepared morph; ``evaluate(t)`` gives the (n, 3) positions at any real t."""
 
     def __init__(self, source, target, faces, interpolation, area_weighting, turns,
-                 rotation_consistency, path_constraints, barycenter_paths, anchoring,
-                 rel_tol):
+                 rotation_consistency, path_constraints, barycenter_paths, rel_tol):
         self.source, self.target = source, target
         keep = _usable_faces((source, target), faces, rel_tol)
         self.excluded_faces = int((~keep).sum())
         self.interpolation = interpolation
-        self._rebuild = _Rebuild(source, faces, keep, area_weighting, anchoring,
-                                 path_constraints)
+        self._rebuild = _Rebuild(source, faces, keep, area_weighting, path_constraints)
         kept = self._rebuild.field.faces
         phi, psi, axes, (mu, Q), self.face_components = face_twist_parameters(
             source, target, kept, rotation_consistency, turns,
@@ -648,7 +644,7 @@ class MorphPlan:
             t * self.remainders)
         mu, Q = self._stretch
         QT = np.swapaxes(Q, -1, -2)
-        if self.interpolation == "linear stretch":
+        if self.interpolation == "linear_stretch":
             return R @ ((1.0 - t) * np.eye(3) + t * ((Q * np.exp(mu)[:, None, :]) @ QT))
         return R @ ((Q * np.exp(t * mu)[:, None, :]) @ QT)
 
@@ -677,23 +673,22 @@ class MorphPlan:
         return rb.positions(rhs, t, lerp(rb.anchors), targets, lerp(rb.loose))
 
 
-def prepare_morph(source, target, faces, *, interpolation="log-exp", area_weighting=True,
+def bind(source, target, faces, *, interpolation="logexp", area_weighting=True,
                   turns=0, rotation_consistency=True, path_constraints=(),
-                  barycenter_paths=None, anchoring="barycenter", rel_tol=1e-12):
+                  barycenter_paths=None, rel_tol=1e-12):
     """Prepare an as-rigid-as-possible morph from ``source`` to ``target``.
 
     Parameters
     ----------
     source, target : (n, 3) positions of the two shape keys (same topology)
     faces : (m, 3) triangles (split n-gons first)
-    interpolation : "log-exp" (default) or "linear stretch"
+    interpolation : "logexp" (default) or "linear_stretch"
     area_weighting : weigh faces by area in the solve (default True)
     turns : whole turns added to every component's rotation (int, or (c,) per component of
         the face graph)
     rotation_consistency : False keeps principal angles (shown to fold past 180 deg)
     path_constraints : iterable of ``PathConstraint``
     barycenter_paths : {component index: callable t -> (3,)} curves for the barycenters
-    anchoring : "barycenter" (each component's barycenter follows its path)
 
     Returns
     -------
@@ -702,15 +697,13 @@ def prepare_morph(source, target, faces, *, interpolation="log-exp", area_weight
     if interpolation not in INTERPOLATIONS:
         raise ValueError(f"interpolation: expected one of {INTERPOLATIONS}, got "
                          f"{interpolation!r}")
-    if anchoring not in ANCHORINGS:
-        raise ValueError(f"anchoring: expected one of {ANCHORINGS}, got {anchoring!r}")
     source, target, faces = _check_pair(source, target, faces)
     if np.any(np.asarray(turns) != 0) and not rotation_consistency:
         raise ValueError("turns need rotation_consistency=True: principal angles have no "
                          "branch to add whole turns to")
     plan = MorphPlan(source, target, faces, interpolation, bool(area_weighting), turns,
                      bool(rotation_consistency), list(path_constraints), barycenter_paths,
-                     anchoring, rel_tol)
+                     rel_tol)
     for comp in plan._barycenter_paths:
         if not (isinstance(comp, (int, np.integer)) and 0 <= comp < plan.components):
             raise ValueError(f"barycenter_paths: no component {comp!r}; the mesh has "
@@ -727,7 +720,7 @@ class BlendPlan:
         self.basis, self.keys = basis, keys
         keep = _usable_faces((basis,) + tuple(keys), faces, rel_tol)
         self.excluded_faces = int((~keep).sum())
-        self._rebuild = _Rebuild(basis, faces, keep, area_weighting, "barycenter", [])
+        self._rebuild = _Rebuild(basis, faces, keep, area_weighting, [])
         kept = self._rebuild.field.faces
         start = self._rebuild.solver.factor_in_background
         params = [face_twist_parameters(basis, key, kept, rotation_consistency,
@@ -779,7 +772,7 @@ class BlendPlan:
         return self._kernel.rhs(_checks.batch(weights, (len(self.keys),), "weights"))
 
 
-def prepare_blend(basis, keys, faces, *, area_weighting=True, rotation_consistency=True,
+def bind_blend(basis, keys, faces, *, area_weighting=True, rotation_consistency=True,
                   rel_tol=1e-12):
     """Prepare an N-way, rotation-aware blend of shape keys relative to ``basis``.
 

@@ -7,7 +7,7 @@ an affine map ``x -> A_h x + b_h``:
 1. ``bind``: per handle a harmonic (order 1) or biharmonic (order 2) field ``w_h``, 1 on H_h and 0
    on the other handles and on H_0; a face takes the mean of its corners. The Dirichlet system
    (cotangent Laplacian, every handle and anchor vertex fixed) is factored once.
-2. ``PoissonPlan.solve``: each handle's linear part is split by the parametrization map into a
+2. ``PoissonPlan.evaluate``: each handle's linear part is split by the parametrization map into a
    rotation vector ``omega_h`` (on the branch nearest a reference, so a handle turned past 180 deg
    keeps turning the same way) and a stretch log ``Y_h``. Face f gets the target map
    ``L_f = exp(sum_h w_fh hat(omega_h)) exp(sum_h w_fh Y_h)``, and the surface whose gradients
@@ -78,7 +78,7 @@ def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", backend="
 
     Returns
     -------
-    PoissonPlan, whose ``solve(transforms)`` returns the edited positions.
+    PoissonPlan, whose ``evaluate(transforms)`` returns the edited positions.
 
     Raises ValueError, in words that say what to change, for a single handle without anchor,
     empty or overlapping groups and indices out of range. Zero-area faces and islands without an
@@ -87,13 +87,6 @@ def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", backend="
     """
     return PoissonPlan(vertices, faces, anchor, handles, order=order, blend=blend,
                        backend=backend)
-
-
-def edit(vertices, faces, anchor, handles, transforms, *, order=1, blend="logexp",
-         backend="auto", rotation_reference=None):
-    """One-shot ``bind(...).solve(transforms, rotation_reference)``: the edited (n, 3) positions."""
-    plan = bind(vertices, faces, anchor, handles, order=order, blend=blend, backend=backend)
-    return plan.solve(transforms, rotation_reference=rotation_reference)
 
 
 class PoissonPlan:
@@ -260,7 +253,7 @@ class PoissonPlan:
         return (int(n_vertices) == len(self.rest) and faces.shape == self.faces.shape
                 and bool(np.array_equal(faces, self.faces)))
 
-    def solve(self, transforms, rotation_reference=None):
+    def evaluate(self, transforms, rotation_reference=None):
         """Edited positions for one affine map per handle.
 
         Parameters
@@ -290,7 +283,7 @@ class PoissonPlan:
         return positions
 
     def face_maps(self, transforms, rotation_reference=None):
-        """The (m', 3, 3) target maps ``L_f`` of the kept faces that ``solve`` would use for
+        """The (m', 3, 3) target maps ``L_f`` of the kept faces that ``evaluate`` would use for
         these transforms (for inspection and tests; does not change ``handle_logs``)."""
         return np.moveaxis(self._targets(transforms, rotation_reference)[3], -1, 0)
 

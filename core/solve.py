@@ -81,7 +81,7 @@ class DirichletSolver:
         """Start the factorisation on a worker thread; ``wait()`` (or the first ``solve``)
         joins it and raises its errors. The factorisation holds the GIL, so this only pays
         when the caller goes straight into numpy work that releases it: a bind's batched SVD
-        of the face maps (``prepare_morph`` of the 100k benchmark tube: median 2.21 -> 1.88 s,
+        of the face maps (``bind`` of the 100k benchmark tube: median 2.21 -> 1.88 s,
         five binds each way, interleaved)."""
         if self._factor is None and self._pending is None and self.free.size:
             from concurrent.futures import ThreadPoolExecutor

@@ -131,8 +131,8 @@ def evaluate(obj, binding=None, frame_inputs=None):
         raise ValueError(f'The cage "{obj.logexp_cage.cage.name}" changed its topology since '
                          "Bind: press Bind again")
     if method == "LOGEXP":
-        return binding.deform(V_cage, **dict(strength))
-    return binding.deform(V_cage)
+        return binding.evaluate(V_cage, **dict(strength))
+    return binding.evaluate(V_cage)
 
 
 def inputs(obj):

@@ -48,7 +48,7 @@ def build_parser():
     m.add_argument("--blend", action="append", default=[], metavar="KEY[=WEIGHT]",
                    help="N-way blend key (repeatable); weights keep their animation in the "
                    "file unless given here")
-    m.add_argument("--interpolation", choices=("log-exp", "linear-stretch"), default="log-exp")
+    m.add_argument("--interpolation", choices=("logexp", "linear_stretch"), default="logexp")
     m.add_argument("--turns", type=int, default=0, help="extra whole turns")
     m.add_argument("--frames", type=_frame_range, default=None,
                    help="frame range START:END; an unkeyed factor is keyed 0 -> 1 over it")

@@ -156,7 +156,7 @@ def evaluate(obj, plan=None):
     s = obj.logexp_edit
     plan.blend = BLEND[s.blend]
     transforms, references = handle_transforms(obj)
-    X = plan.solve(transforms, rotation_reference=references)
+    X = plan.evaluate(transforms, rotation_reference=references)
     for h, log in zip(s.handles, plan.handle_logs):
         h.last_log = tuple(float(v) for v in log)
     return X

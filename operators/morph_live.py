@@ -15,7 +15,7 @@ from ..core import morph as morph_core
 from . import bridge, live
 
 RESULT_KEY = "LogExp Morph"
-INTERPOLATION = {"LOG_EXP": "log-exp", "LINEAR_STRETCH": "linear stretch"}
+INTERPOLATION = {"LOGEXP": "logexp", "LINEAR_STRETCH": "linear_stretch"}
 
 TOOL = "morph"
 
@@ -97,7 +97,7 @@ def build_plan(obj):
     if settings.mode == "BLEND":
         basis = bridge.shape_key_positions(mesh.shape_keys.reference_key)
         keys = [bridge.shape_key_positions(b) for b in blocks]
-        return morph_core.prepare_blend(basis, keys, faces,
+        return morph_core.bind_blend(basis, keys, faces,
                                         area_weighting=settings.area_weighting)
     source = bridge.shape_key_positions(blocks[0])
     target = bridge.shape_key_positions(blocks[1])
@@ -115,7 +115,7 @@ def build_plan(obj):
         constraints.append(morph_core.PathConstraint(
             idx, curves.locus(curve, source[idx], target[idx]),
             None if item.hard else item.weight))
-    return morph_core.prepare_morph(
+    return morph_core.bind(
         source, target, faces, interpolation=INTERPOLATION[settings.interpolation],
         area_weighting=settings.area_weighting, turns=settings.turns,
         path_constraints=constraints)

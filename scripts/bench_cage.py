@@ -12,7 +12,7 @@ report, not a pass/fail. What is measured:
   vertices) around a wavy ellipsoid surface of 100,172 vertices (the "mesh"), all inside;
   frames pose the cage with a twist and a bend whose amount changes every frame;
 - core (this process): ``cage.bind(..., "mvc")`` (median of 5), one mean value frame
-  ``CageBinding.deform`` (median of 21 poses), and the same for Green coordinates (bind once)
+  ``CageBinding.evaluate`` (median of 21 poses), and the same for Green coordinates (bind once)
   and the log-exp mode (bind once; frames with global strengths, and with a per-face stretch
   strength field);
 - memory (a fresh process, ``--part memory``): the peak growth of the resident set during one
@@ -118,12 +118,12 @@ def _stats(samples):
 def _frames(binding, V, count, **strengths):
     amounts = np.linspace(0.2, 1.2, count)
     for a in amounts[:3]:  # warm-up: first calls pay page faults for their temporaries
-        binding.deform(pose(V, a), **strengths)
+        binding.evaluate(pose(V, a), **strengths)
     times = []
     for a in amounts:
         Vd = pose(V, a)
         t0 = time.perf_counter()
-        binding.deform(Vd, **strengths)
+        binding.evaluate(Vd, **strengths)
         times.append(1e3 * (time.perf_counter() - t0))
     return _stats(times)
 
@@ -149,7 +149,7 @@ def core_part(quick=False):
     notes["outside"] = int(binding.outside.sum())
     A = np.array([[1.1, 0.2, -0.1], [0.0, 0.9, 0.3], [0.1, -0.2, 1.2]])
     notes["mvc_affine_error_rel"] = float(
-        np.abs(binding.deform(V @ A.T) - X @ A.T).max() / np.linalg.norm(np.ptp(X, axis=0)))
+        np.abs(binding.evaluate(V @ A.T) - X @ A.T).max() / np.linalg.norm(np.ptp(X, axis=0)))
     out["cage_frame_ms_100k"] = _frames(binding, V, frames)
     binding = None
     gc.collect()

@@ -214,7 +214,7 @@ def logexp_part(frames, folder):
     Y = buf.reshape(-1, 3).astype(np.float64)
     # The evaluated mesh must be the binding deformed by the last pose, or the timing is void.
     binding = cage_live.get_binding(obj)
-    want = binding.deform(last_pose)
+    want = binding.evaluate(last_pose)
     size = float(np.linalg.norm(np.ptp(X, axis=0)))
     notes["readback_error_rel"] = float(np.abs(Y - want).max()) / size
     if not notes["readback_error_rel"] < 1e-5:

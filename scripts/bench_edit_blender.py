@@ -228,7 +228,7 @@ def blender_part(evaluations=EVALUATIONS):
                                angles, buf)
     # The evaluated mesh must be the core's solve for the last pose, or the timing is void.
     plan = poisson.bind(rest, F, anchor, [handle])
-    expected = plan.solve(bench_poisson.bend(length, angles[-1])[None])
+    expected = plan.evaluate(bench_poisson.bend(length, angles[-1])[None])
     notes["edit_readback_error"] = float(np.abs(buf.reshape(-1, 3) - expected).max())
     if not notes["edit_readback_error"] < 1e-4 * length:
         raise RuntimeError("the evaluated mesh is not the edit of the last pose (off by "

@@ -7,12 +7,12 @@
 checked against the goals here: the machine has two cores and is shared, so a figure is a
 measurement to report, not a pass/fail. What is measured:
 
-- core (this process): `prepare_morph` (median of 3), `plan.evaluate(t)` at 15 different t,
+- core (this process): `bind` (median of 3), `plan.evaluate(t)` at 15 different t,
   the parts of one evaluation (right-hand side, positions, bare back-substitution), numpy's
   linear blend ``(1 - t) A + t B`` of the same keys as the core baseline, and the N-way blend
-  of two keys (`prepare_blend`, `evaluate(weights)` at 9 weight pairs);
+  of two keys (`bind_blend`, `evaluate(weights)` at 9 weight pairs);
 - memory (two fresh processes, `--part memory` and `--part tracemalloc`): the peak growth of
-  the resident set during one `prepare_morph`, from /proc/self/status (VmHWM, reset through
+  the resident set during one `bind`, from /proc/self/status (VmHWM, reset through
   /proc/self/clear_refs just before the call, minus VmRSS then), which counts every allocation
   including SuperLU's C mallocs; and, for comparison, tracemalloc's peak, which sees numpy and
   Python allocations only;
@@ -134,7 +134,7 @@ def core_part(profile_file=PROFILE_FILE):
         plan = None
         gc.collect()
         t0 = time.perf_counter()
-        plan = morph.prepare_morph(source, target, faces)
+        plan = morph.bind(source, target, faces)
         prepare.append(time.perf_counter() - t0)
     out["morph_prepare_s_100k"] = _stats(prepare)
 
@@ -158,10 +158,10 @@ def core_part(profile_file=PROFILE_FILE):
 
 def _blend_frames(morph, source, target, faces):
     """The N-way blend on the same mesh with two keys (the bent tube and a waved one):
-    ``prepare_blend`` once and ``evaluate(weights)`` at BLEND_WEIGHTS (no goal; reported so
+    ``bind_blend`` once and ``evaluate(weights)`` at BLEND_WEIGHTS (no goal; reported so
     the blend's frame can be compared with the two-key morph's)."""
     waved = source + 0.3 * np.sin(source[:, [2, 0, 1]])
-    plan = morph.prepare_blend(source, [target, waved], faces)
+    plan = morph.bind_blend(source, [target, waved], faces)
     for w in BLEND_WEIGHTS[:2]:
         plan.evaluate(w)  # warm-up
     return {"morph_blend_frame_ms_100k": _stats([_ms(plan.evaluate, w)[0]
@@ -232,11 +232,11 @@ def _status_kb(*fields):
 
 
 def memory_part():
-    """In a fresh process: resident-set peak growth of one prepare_morph (MB)."""
+    """In a fresh process: resident-set peak growth of one bind (MB)."""
     morph = _import_core_morph()
     source, target, faces = tube_pair()
     s, t, f = tube_pair(16, 12)
-    morph.prepare_morph(s, t, f)  # loads lazily imported code before measuring
+    morph.bind(s, t, f)  # loads lazily imported code before measuring
     gc.collect()
     try:
         with open("/proc/self/clear_refs", "w", encoding="ascii") as fh:
@@ -245,7 +245,7 @@ def memory_part():
     except OSError:
         reset = False
     before = _status_kb("VmRSS", "VmHWM")
-    plan = morph.prepare_morph(source, target, faces)
+    plan = morph.bind(source, target, faces)
     after = _status_kb("VmRSS", "VmHWM")
     base = before["VmRSS"] if reset else before["VmHWM"]
     result = {"peak_mb": (after["VmHWM"] - base) / 1024.0,
@@ -257,18 +257,18 @@ def memory_part():
 
 
 def tracemalloc_part():
-    """In a fresh process: tracemalloc's peak during one prepare_morph (MB)."""
+    """In a fresh process: tracemalloc's peak during one bind (MB)."""
     import tracemalloc
 
     morph = _import_core_morph()
     source, target, faces = tube_pair()
     s, t, f = tube_pair(16, 12)
-    morph.prepare_morph(s, t, f)
+    morph.bind(s, t, f)
     gc.collect()
     tracemalloc.start()
     start, _ = tracemalloc.get_traced_memory()
     tracemalloc.reset_peak()
-    plan = morph.prepare_morph(source, target, faces)
+    plan = morph.bind(source, target, faces)
     current, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     del plan
@@ -412,7 +412,7 @@ def blender_part():
     try:  # the bound plan; if the operators' internals moved, the same plan made here
         plan = importlib.import_module(PACKAGE + ".operators.morph_live").get_plan(obj)
     except (ImportError, AttributeError):
-        plan = importlib.import_module(PACKAGE + ".core.morph").prepare_morph(
+        plan = importlib.import_module(PACKAGE + ".core.morph").bind(
             source, target, faces)
     factor = settings.factor
     expected = plan.evaluate(factor)

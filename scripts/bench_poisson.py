@@ -103,21 +103,21 @@ def run(repeats=7, verbose=True):
     bind_times, plan = _timed(lambda i: poisson.bind(V, F, anchor, [handle]), repeats)
     bind2_times, _ = _timed(lambda i: poisson.bind(V, F, anchor, [handle], order=2), 2)
 
-    plan.solve(bend(length, 45.0)[None])  # first call: allocations, caches
+    plan.evaluate(bend(length, 45.0)[None])  # first call: allocations, caches
     sweep = 4 * repeats
     angles = np.linspace(10.0, 90.0, sweep)
-    update_times, _ = _timed(lambda i: plan.solve(bend(length, angles[i])[None]), sweep)
+    update_times, _ = _timed(lambda i: plan.evaluate(bend(length, angles[i])[None]), sweep)
     stretchy = np.diag([1.4, 0.8, 1.1, 1.0])
-    stretch_times, _ = _timed(lambda i: plan.solve((bend(length, angles[i]) @ stretchy)[None]),
+    stretch_times, _ = _timed(lambda i: plan.evaluate((bend(length, angles[i]) @ stretchy)[None]),
                               sweep)
 
     fallback = poisson.bind(V, F, anchor, [handle], backend="superlu")
-    fallback.solve(bend(length, 45.0)[None])
-    superlu_times, _ = _timed(lambda i: fallback.solve(bend(length, angles[i])[None]), sweep)
+    fallback.evaluate(bend(length, 45.0)[None])
+    superlu_times, _ = _timed(lambda i: fallback.evaluate(bend(length, angles[i])[None]), sweep)
     del fallback
 
     M = bend(length, 90.0)
-    ours = plan.solve(M[None])
+    ours = plan.evaluate(M[None])
     ours_stretch = plan.distortion(ours).stretch
 
     fixed = np.concatenate([anchor, handle])

@@ -621,7 +621,7 @@ def run(out_dir, only=(), check=True, core=None):
     for name, cell in cells.items():
         info = setup[cell["scene"]]
         extra = {"stretch": 1.0 - region} if cell["held"] else {}
-        want = info["core"][cell["method"].lower()].deform(cage_pos[name][-1], **extra)
+        want = info["core"][cell["method"].lower()].evaluate(cage_pos[name][-1], **extra)
         size = float(np.linalg.norm(np.ptp(info["X"], axis=0)))
         core_gap = max(core_gap, float(np.abs(live[name][-1] - want).max()) / size)
     if core_gap > 1e-5:

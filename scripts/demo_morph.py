@@ -376,7 +376,7 @@ def build_case(case, core=None):
         morph[t] = _evaluated(morph_obj)
     core_gap = None
     if core is not None:  # the evaluated mesh is the core's morph (to float32)
-        plan = core.morph.prepare_morph(V, T, _triangles(morph_obj.data))
+        plan = core.morph.bind(V, T, _triangles(morph_obj.data))
         core_gap = max(float(np.abs(plan.evaluate(t) - morph[t]).max()) for t in T_VALUES)
 
     figures = {"measures": _figures(measures, V, T, linear, morph)}
@@ -636,7 +636,7 @@ def run(out_dir, only=(), check=True, core=None):
     ``only``: build only the cases whose picture name contains one of these strings (as
     demo.py's --only); ``check``: reopen the saved .blend without the extension;
     ``core``: the extension's core package, to compare the operator's result with
-    ``core.morph.prepare_morph`` directly."""
+    ``core.morph.bind`` directly."""
     cases = [c for c in CASES if not only or any(o in c["picture"] for o in only)]
     if not cases:
         return []

@@ -68,8 +68,8 @@ class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
     ])
     source_key: StringProperty(name="Source", description="Shape key at factor 0")
     target_key: StringProperty(name="Target", description="Shape key at factor 1")
-    interpolation: EnumProperty(name="Interpolation", default="LOG_EXP", items=[
-        ("LOG_EXP", "Log-Exp", "Rotation and stretch both by exp and log"),
+    interpolation: EnumProperty(name="Interpolation", default="LOGEXP", items=[
+        ("LOGEXP", "Log-Exp", "Rotation and stretch both by exp and log"),
         ("LINEAR_STRETCH", "Linear Stretch", "Rotation by exp and log, stretch linearly"),
     ])
     area_weighting: BoolProperty(name="Area Weighting", default=True,

@@ -61,7 +61,7 @@ cage.data.update()
 bpy.context.view_layer.update()
 moved = evaluated(ball)
 V1, _ = cage_now(ball)
-core = binding.deform(V1)
+core = binding.evaluate(V1)
 result = {"ret": ret, "msg": msg, "rest": rest, "unchanged": unchanged, "moved": moved,
           "core": core}
 """

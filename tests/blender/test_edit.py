@@ -142,7 +142,7 @@ C_now = np.array(ctrl.matrix_world)
 C_bind = np.eye(4); C_bind[:3, 3] = (0, 0, 4.0)
 T = C_now @ np.linalg.inv(C_bind)
 faces = bridge.triangles(obj.data)
-core = poisson.bind(X, faces, groups["Anchor"], [groups["Top"]]).solve(T[None])
+core = poisson.bind(X, faces, groups["Anchor"], [groups["Top"]]).evaluate(T[None])
 result = {"ret": ret, "msg": msg, "live": live, "core": core, "T": T,
           "top": groups["Top"], "anchor": groups["Anchor"], "rest": X}
 """

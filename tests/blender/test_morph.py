@@ -69,7 +69,7 @@ scene = bpy.context.scene
 scene.frame_set(12)
 factor = obj.logexp_morph.factor
 live = evaluated(obj)
-core = core_morph.prepare_morph(X, B, bridge.triangles(obj.data)).evaluate(factor)
+core = core_morph.bind(X, B, bridge.triangles(obj.data)).evaluate(factor)
 linear = (1 - factor) * X + factor * B
 bpy.ops.wm.save_as_mainfile(filepath=params["path"])
 result = {"ret": ret, "msg": msg, "factor": factor, "live": live, "core": core,
@@ -104,7 +104,7 @@ obj, X, B = make_bar()
 bind(obj)
 obj.logexp_morph.inbetweens = 3
 ret, msg = run_op(bpy.ops.logexp.morph_bake, target="INBETWEENS")
-plan = core_morph.prepare_morph(X, B, bridge.triangles(obj.data))
+plan = core_morph.bind(X, B, bridge.triangles(obj.data))
 slider = "LogExp Bend"
 keys = obj.data.shape_keys
 simple = [fc.driver.is_simple_expression for fc in keys.animation_data.drivers]
@@ -144,7 +144,7 @@ for f in range(1, 11):
     bpy.context.scene.frame_set(f)
     factors[f] = obj.logexp_morph.factor
 ret, msg = run_op(bpy.ops.logexp.morph_bake, target="POINTCACHE")
-plan = core_morph.prepare_morph(X, B, bridge.triangles(obj.data))
+plan = core_morph.bind(X, B, bridge.triangles(obj.data))
 addon_utils.disable(ADDON_MODULE)
 frames = []
 for f in range(1, 11):
@@ -182,7 +182,7 @@ for frame, weights in ((1, (0.0, 0.0)), (21, (1.0, 1.0))):
         obj.keyframe_insert(item.path_from_id("weight"), frame=frame)
 bpy.context.scene.frame_set(11)
 w = [item.weight for item in s.blend_keys]
-plan = core_morph.prepare_blend(X, [B, T], bridge.triangles(obj.data))
+plan = core_morph.bind_blend(X, [B, T], bridge.triangles(obj.data))
 live = evaluated(obj)
 bpy.context.scene.frame_set(21)
 full = evaluated(obj)
@@ -254,7 +254,7 @@ def test_cli_morph_bakes_both_ways(blender, tmp_path):
 cli = __import__(ADDON_MODULE + ".operators.cli", fromlist=["cli"])
 obj, X, B = make_bar()
 bpy.ops.wm.save_as_mainfile(filepath=params["src"])
-plan = core_morph.prepare_morph(X, B, bridge.triangles(obj.data))
+plan = core_morph.bind(X, B, bridge.triangles(obj.data))
 rc_cache = cli.main(["morph", "--input", params["src"], "--object", "Bar", "--source", "Basis",
                      "--target", "Bend", "--frames", "1:5", "--bake", "pointcache",
                      "--output", params["out_cache"]])

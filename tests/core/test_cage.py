@@ -157,7 +157,7 @@ def quadrature_coordinates(V, F, x, order=40):
 
 @pytest.mark.parametrize("method", METHODS)
 def test_unchanged_cage_leaves_points_unchanged(bindings, method):
-    out = bindings[method].deform(CAGE_V)
+    out = bindings[method].evaluate(CAGE_V)
     assert out.shape == POINTS.shape
     assert rel_err(out, POINTS) <= EXACT_RTOL
     assert bindings[method].warnings == []
@@ -168,16 +168,16 @@ def test_translation_of_everything_commutes(method, rng):
     """Binding translated data and deforming with a translated cage gives the translated
     result (the unit-scale normalisation and the log-exp origin are not tied to 0)."""
     t = np.array([30.0, -12.0, 7.5])
-    a = cage.bind(POINTS, CAGE_V, CAGE_F, method).deform(bend(CAGE_V))
-    b = cage.bind(POINTS + t, CAGE_V + t, CAGE_F, method).deform(bend(CAGE_V) + t)
+    a = cage.bind(POINTS, CAGE_V, CAGE_F, method).evaluate(bend(CAGE_V))
+    b = cage.bind(POINTS + t, CAGE_V + t, CAGE_F, method).evaluate(bend(CAGE_V) + t)
     assert rel_err(b - t, a) <= EXACT_RTOL
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_chunking_and_threads_do_not_change_the_result(method):
-    ref = cage.bind(POINTS, CAGE_V, CAGE_F, method).deform(bend(CAGE_V))
+    ref = cage.bind(POINTS, CAGE_V, CAGE_F, method).evaluate(bend(CAGE_V))
     other = cage.bind(POINTS, CAGE_V, CAGE_F, method, chunk_size=7, threads=1)
-    assert rel_err(other.deform(bend(CAGE_V)), ref) <= 1e-12
+    assert rel_err(other.evaluate(bend(CAGE_V)), ref) <= 1e-12
 
 
 def test_progress_reports_increasing_fractions():
@@ -192,7 +192,7 @@ def test_inward_oriented_cage_is_flipped(method):
     flipped = cage.bind(POINTS, CAGE_V, CAGE_F[:, ::-1], method)
     assert any("flipped" in w for w in flipped.warnings)
     ref = cage.bind(POINTS, CAGE_V, CAGE_F, method)
-    assert rel_err(flipped.deform(bend(CAGE_V)), ref.deform(bend(CAGE_V))) <= 1e-12
+    assert rel_err(flipped.evaluate(bend(CAGE_V)), ref.evaluate(bend(CAGE_V))) <= 1e-12
 
 
 # --------------------------------------------------------------------------------------------
@@ -202,7 +202,7 @@ def test_inward_oriented_cage_is_flipped(method):
 def test_mvc_affine_map_moves_points_by_that_map(bindings, rng):
     A = rng.normal(size=(3, 3))
     t = rng.normal(size=3)
-    out = bindings["mvc"].deform(CAGE_V @ A.T + t)
+    out = bindings["mvc"].evaluate(CAGE_V @ A.T + t)
     assert rel_err(out, POINTS @ A.T + t) <= EXACT_RTOL
 
 
@@ -242,7 +242,7 @@ def test_mvc_nonconvex_cage_points_on_face_planes(rng):
     b = cage.bind(X, V, F, "mvc")
     A = rng.normal(size=(3, 3))
     t = rng.normal(size=3)
-    assert rel_err(b.deform(V @ A.T + t), X @ A.T + t) <= EXACT_RTOL
+    assert rel_err(b.evaluate(V @ A.T + t), X @ A.T + t) <= EXACT_RTOL
     np.testing.assert_allclose(b.weights.sum(axis=1), 1.0, rtol=0, atol=1e-12)
 
 
@@ -252,7 +252,7 @@ def test_mvc_outside_points_keep_linear_precision(rng):
     assert int(b.outside.sum()) == 20
     A = rng.normal(size=(3, 3))
     t = rng.normal(size=3)
-    assert rel_err(b.deform(CAGE_V @ A.T + t), X @ A.T + t) <= EXACT_RTOL
+    assert rel_err(b.evaluate(CAGE_V @ A.T + t), X @ A.T + t) <= EXACT_RTOL
 
 
 # --------------------------------------------------------------------------------------------
@@ -261,7 +261,7 @@ def test_mvc_outside_points_keep_linear_precision(rng):
 
 def test_green_similarity_moves_points_by_that_similarity(bindings, rng):
     L, t = random_similarity(rng)
-    out = bindings["green"].deform(CAGE_V @ L.T + t)
+    out = bindings["green"].evaluate(CAGE_V @ L.T + t)
     assert rel_err(out, POINTS @ L.T + t) <= EXACT_RTOL
 
 
@@ -298,7 +298,7 @@ def test_green_outside_points_are_continued_through_the_faces(rng):
     b = cage.bind(X, CAGE_V, CAGE_F, "green")
     assert int(b.outside.sum()) == 20
     L, t = random_similarity(rng)
-    assert rel_err(b.deform(CAGE_V @ L.T + t), X @ L.T + t) <= EXACT_RTOL
+    assert rel_err(b.evaluate(CAGE_V @ L.T + t), X @ L.T + t) <= EXACT_RTOL
 
 
 # --------------------------------------------------------------------------------------------
@@ -323,7 +323,7 @@ def test_logexp_rigid_motion_past_half_turn_is_rigid(degrees, rng):
     axis = rng.normal(size=3)
     R = so3.exp(np.radians(degrees) * axis / np.linalg.norm(axis))
     t = rng.normal(size=3) * 3
-    out = b.deform(CAGE_V @ R.T + t)
+    out = b.evaluate(CAGE_V @ R.T + t)
     ratio = edge_lengths(out, SPHERE_F) / edge_lengths(POINTS, SPHERE_F)
     assert np.abs(ratio - 1.0).max() <= SHAPE_TOL
     assert rel_err(out, POINTS @ R.T + t) <= SHAPE_TOL
@@ -335,7 +335,7 @@ def test_logexp_rotation_strength_follows_a_spin_over_frames():
     b = cage.bind(POINTS, CAGE_V, CAGE_F, "logexp")
     axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     for deg in range(0, 361, 30):
-        out = b.deform(CAGE_V @ so3.exp(np.radians(deg) * axis).T, rotation=0.5)
+        out = b.evaluate(CAGE_V @ so3.exp(np.radians(deg) * axis).T, rotation=0.5)
     half = so3.exp(np.pi * axis)
     o = b._origin
     assert rel_err(out, (POINTS - o) @ half.T + o) <= SHAPE_TOL
@@ -345,7 +345,7 @@ def test_logexp_rotation_strength_follows_a_spin_over_frames():
 
 def test_logexp_similarity_is_reproduced(bindings, rng):
     L, t = random_similarity(rng, scale=0.6)
-    out = bindings["logexp"].deform(CAGE_V @ L.T + t)
+    out = bindings["logexp"].evaluate(CAGE_V @ L.T + t)
     assert rel_err(out, POINTS @ L.T + t) <= SHAPE_TOL
 
 
@@ -376,8 +376,8 @@ def test_logexp_stretch_strength_zero_on_a_region():
     L = 1.2 * Q @ np.diag([1.6, 1.0, 1.0 / 1.6]) @ random_orthogonal(rng, (), 3).T
     Vd = V @ L.T + [0.3, -1.0, 2.0]
 
-    out = b.deform(Vd, stretch=np.where(top, 0.0, 1.0))
-    full = b.deform(Vd)
+    out = b.evaluate(Vd, stretch=np.where(top, 0.0, 1.0))
+    full = b.evaluate(Vd)
     stretch, scale = face_stretch(P, out, PF)
     full_stretch, _ = face_stretch(P, full, PF)
     m = len(ball_f)
@@ -389,16 +389,16 @@ def test_logexp_stretch_strength_zero_on_a_region():
 
     # The same as per-vertex strengths (1 everywhere but the top side's vertices).
     per_vertex = np.where(V[:, 2] > 0.999, 0.0, 1.0)
-    out_v = b.deform(Vd, stretch=per_vertex)
+    out_v = b.evaluate(Vd, stretch=per_vertex)
     assert face_stretch(P, out_v, PF)[0][:m].max() <= SHAPE_TOL
 
 
 def test_logexp_scale_strength_zero_keeps_the_size(bindings):
     b = bindings["logexp"]
-    grown = b.deform(2.0 * CAGE_V, scale=0.0)
+    grown = b.evaluate(2.0 * CAGE_V, scale=0.0)
     ratio = edge_lengths(grown, SPHERE_F) / edge_lengths(POINTS, SPHERE_F)
     np.testing.assert_allclose(ratio, 1.0, rtol=0, atol=1e-9)
-    ratio = edge_lengths(b.deform(2.0 * CAGE_V), SPHERE_F) / edge_lengths(POINTS, SPHERE_F)
+    ratio = edge_lengths(b.evaluate(2.0 * CAGE_V), SPHERE_F) / edge_lengths(POINTS, SPHERE_F)
     np.testing.assert_allclose(ratio, 2.0, rtol=0, atol=1e-6)
 
 
@@ -406,8 +406,8 @@ def test_logexp_strengths_given_to_bind_are_the_defaults():
     V = 2.0 * CAGE_V
     b = cage.bind(POINTS, CAGE_V, CAGE_F, "logexp", scale=0.0)
     plain = cage.bind(POINTS, CAGE_V, CAGE_F, "logexp")
-    np.testing.assert_allclose(b.deform(V), plain.deform(V, scale=0.0), rtol=0, atol=1e-12)
-    np.testing.assert_allclose(b.deform(V, scale=1.0), plain.deform(V), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.evaluate(V), plain.evaluate(V, scale=0.0), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.evaluate(V, scale=1.0), plain.evaluate(V), rtol=0, atol=1e-12)
     _raises(r"rotation", cage.bind, POINTS, CAGE_V, CAGE_F, "logexp", rotation=-2.0)
 
 
@@ -468,7 +468,7 @@ def test_points_on_and_just_off_the_cage_are_finite_and_continuous(method, where
     assert bool(b.on_cage[-3]) and not b.on_cage[-2] and not b.on_cage[-1]
     assert int(b.outside.sum()) == 1  # the point just outside
     for pose in (CAGE_V, bend(CAGE_V), 1.3 * CAGE_V):
-        out = b.deform(pose)[-3:]
+        out = b.evaluate(pose)[-3:]
         assert np.all(np.isfinite(out))
         scale = np.linalg.norm(np.ptp(pose, axis=0))
         assert np.abs(out[1] - out[0]).max() <= CONTINUITY_TOL * scale
@@ -491,7 +491,7 @@ def test_outside_points_are_counted_in_a_warning(method):
     b = cage.bind(X, CAGE_V, CAGE_F, method)
     assert b.outside.tolist() == [False] * len(POINTS) + [True, True]
     assert any("2 of" in w and "outside" in w for w in b.warnings)
-    assert np.all(np.isfinite(b.deform(bend(CAGE_V))))
+    assert np.all(np.isfinite(b.evaluate(bend(CAGE_V))))
 
 
 def test_inverted_cage_face_gives_finite_result_and_count():
@@ -499,14 +499,14 @@ def test_inverted_cage_face_gives_finite_result_and_count():
     V = CAGE_V.copy()
     k = np.argmin(np.linalg.norm(V - [0.5, 0.45, 1.1], axis=1))
     V[k] = [0.5, 0.45, -1.5]  # pushed through the cage: its faces turn inside out
-    out = b.deform(V)
+    out = b.evaluate(V)
     assert np.all(np.isfinite(out))
     assert len(b.last_warnings) == 1 and "face(s)" in b.last_warnings[0]
     turned = int(b.last_warnings[0].split()[0])
     assert turned == np.count_nonzero(np.any(CAGE_F == k, axis=1))
     for method in ("mvc", "green"):
-        assert np.all(np.isfinite(cage.bind(POINTS, CAGE_V, CAGE_F, method).deform(V)))
-    b.deform(CAGE_V)
+        assert np.all(np.isfinite(cage.bind(POINTS, CAGE_V, CAGE_F, method).evaluate(V)))
+    b.evaluate(CAGE_V)
     assert b.last_warnings == []
 
 
@@ -514,14 +514,14 @@ def test_collapsed_and_mirrored_cages_fall_back_to_mean_value():
     b = cage.bind(POINTS, CAGE_V, CAGE_F, "logexp")
     mvc = cage.bind(POINTS, CAGE_V, CAGE_F, "mvc")
     mirrored = CAGE_V * [-1.0, 1.0, 1.0]
-    out = b.deform(mirrored)  # every face turned inside out
+    out = b.evaluate(mirrored)  # every face turned inside out
     assert b.last_warnings and str(len(CAGE_F)) in b.last_warnings[0]
     # float32 fallback weights: ~1e-7 of the displacement
-    assert rel_err(out, mvc.deform(mirrored)) <= 1e-6
+    assert rel_err(out, mvc.evaluate(mirrored)) <= 1e-6
     V = CAGE_V.copy()
     a, c = CAGE_F[0, :2]
     V[a] = V[c]  # two faces collapse to segments
-    assert np.all(np.isfinite(b.deform(V))) and b.last_warnings
+    assert np.all(np.isfinite(b.evaluate(V))) and b.last_warnings
 
 
 # --------------------------------------------------------------------------------------------
@@ -585,10 +585,10 @@ def test_bad_cage_arrays_and_options_are_refused():
 
 def test_deform_refuses_a_changed_cage_topology_and_bad_strengths(bindings):
     for method in METHODS:
-        _raises(r"topology changed", bindings[method].deform, CAGE_V[:-1])
-        _raises(r"expected shape", bindings[method].deform, CAGE_V[:, :2])
-    _raises(r"logexp", bindings["mvc"].deform, CAGE_V, stretch=0.5)
+        _raises(r"topology changed", bindings[method].evaluate, CAGE_V[:-1])
+        _raises(r"expected shape", bindings[method].evaluate, CAGE_V[:, :2])
+    _raises(r"logexp", bindings["mvc"].evaluate, CAGE_V, stretch=0.5)
     b = bindings["logexp"]
-    _raises(r">= 0", b.deform, CAGE_V, stretch=-1.0)
-    _raises(r"per-vertex", b.deform, CAGE_V, scale=np.ones(7))
-    _raises(r"unknown strength", b.deform, CAGE_V, twist=1.0)
+    _raises(r">= 0", b.evaluate, CAGE_V, stretch=-1.0)
+    _raises(r"per-vertex", b.evaluate, CAGE_V, scale=np.ones(7))
+    _raises(r"unknown strength", b.evaluate, CAGE_V, twist=1.0)

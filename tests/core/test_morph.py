@@ -71,7 +71,7 @@ T_SAMPLES = np.linspace(0.0, 1.0, 11)
 T_FINE = np.linspace(0.0, 1.0, 21)
 T_EXTRAPOLATE = (-0.5, 1.5)
 
-INTERPOLATIONS = ("log-exp", "linear stretch")
+INTERPOLATIONS = ("logexp", "linear_stretch")
 interpolations = pytest.mark.parametrize("interpolation", INTERPOLATIONS)
 
 # --------------------------------------------------------------------------------- helpers
@@ -233,7 +233,7 @@ SHAPE_CASES = {
 @pytest.mark.parametrize("case", sorted(SHAPE_CASES))
 def test_endpoints_reproduce_source_and_target(case, interpolation, area_weighting):
     V, T, F = SHAPE_CASES[case]()
-    plan = morph.prepare_morph(V, T, F, interpolation=interpolation,
+    plan = morph.bind(V, T, F, interpolation=interpolation,
                                area_weighting=area_weighting)
     scale = bbox_size(V, T)
     for t, expected in ((0.0, V), (1.0, T)):
@@ -243,9 +243,9 @@ def test_endpoints_reproduce_source_and_target(case, interpolation, area_weighti
         assert err <= SHAPE_TOL, f"t = {t}: off by {err:.3g} of the bounding box"
 
 
-def test_vertex_anchoring_also_reproduces_the_keys():
+def test_islands_reproduce_the_keys_at_both_ends():
     V, T, F = islands_deformed_case()
-    plan = morph.prepare_morph(V, T, F, anchoring="vertex")
+    plan = morph.bind(V, T, F)
     scale = bbox_size(V, T)
     assert np.abs(plan.evaluate(0.0) - V).max() <= SHAPE_TOL * scale
     assert np.abs(plan.evaluate(1.0) - T).max() <= SHAPE_TOL * scale
@@ -254,9 +254,9 @@ def test_vertex_anchoring_also_reproduces_the_keys():
 def test_inputs_are_not_modified():
     V, T, F = grid_wave_case()
     copies = V.copy(), T.copy(), F.copy()
-    plan = morph.prepare_morph(V, T, F)
+    plan = morph.bind(V, T, F)
     plan.evaluate(0.3)
-    morph.prepare_blend(V, [T], F).evaluate([0.3])
+    morph.bind_blend(V, [T], F).evaluate([0.3])
     for before, after in zip(copies, (V, T, F)):
         np.testing.assert_array_equal(before, after)
 
@@ -276,7 +276,7 @@ def rigid_tube_case(rng, degrees=200.0):
 def test_rigid_target_gives_rigid_frames(rng, interpolation):
     V, T, F, _ = rigid_tube_case(rng)
     E = mesh.unique_edges(F)
-    plan = morph.prepare_morph(V, T, F, interpolation=interpolation)
+    plan = morph.bind(V, T, F, interpolation=interpolation)
     for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
         X = plan.evaluate(t)
         assert np.all(np.isfinite(X))
@@ -297,7 +297,7 @@ def test_rigid_200_degrees_takes_the_least_rotation_unless_turned(rng):
                 1: -np.radians(520.0) * u}
     half_angle = {0: 80.0, -1: 100.0, 1: 100.0}  # 520 / 2 = 260 deg reads as 100 deg
     for turns, omega in expected.items():
-        plan = morph.prepare_morph(V, T, F, turns=turns)
+        plan = morph.bind(V, T, F, turns=turns)
         np.testing.assert_allclose(plan.omega, np.broadcast_to(omega, plan.omega.shape),
                                    atol=ANGLE_TOL, err_msg=f"turns = {turns}")
         for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
@@ -308,8 +308,8 @@ def test_rigid_200_degrees_takes_the_least_rotation_unless_turned(rng):
         assert abs(np.degrees(mid) - half_angle[turns]) <= np.degrees(ANGLE_TOL), (
             f"turns = {turns}: {np.degrees(mid):.6f} deg at t = 0.5")
     # turns = -1 and +1 agree at t = 0.5 (100 deg = 260 deg the other way) but not at 0.25.
-    a = angle_of(fit_rotation(V, morph.prepare_morph(V, T, F, turns=-1).evaluate(0.25)))
-    b = angle_of(fit_rotation(V, morph.prepare_morph(V, T, F, turns=1).evaluate(0.25)))
+    a = angle_of(fit_rotation(V, morph.bind(V, T, F, turns=-1).evaluate(0.25)))
+    b = angle_of(fit_rotation(V, morph.bind(V, T, F, turns=1).evaluate(0.25)))
     assert abs(a - np.radians(50.0)) <= ANGLE_TOL and abs(b - np.radians(130.0)) <= ANGLE_TOL
 
 
@@ -321,7 +321,7 @@ def test_rigid_200_degrees_takes_the_least_rotation_unless_turned(rng):
 def test_bent_strip_never_flips_and_stretches_little(degrees, interpolation):
     V, T, F = strip_case(degrees)
     E = mesh.unique_edges(F)
-    plan = morph.prepare_morph(V, T, F, interpolation=interpolation)
+    plan = morph.bind(V, T, F, interpolation=interpolation)
     assert_consistent_branches(plan, F)
     sign0 = np.sign(normal_z(V, F))
     assert np.all(sign0 > 0)
@@ -343,7 +343,7 @@ def test_bent_strip_with_principal_angles_folds(degrees):
     back, and the strip folds. If this ever passes, the strip test above proves nothing."""
     V, T, F = strip_case(degrees)
     E = mesh.unique_edges(F)
-    plan = morph.prepare_morph(V, T, F, rotation_consistency=False)
+    plan = morph.bind(V, T, F, rotation_consistency=False)
     sign0 = np.sign(normal_z(V, F))
     flipped = max(int(np.sum(np.sign(normal_z(plan.evaluate(t), F)) != sign0)) for t in T_FINE)
     mid = edge_error(plan.evaluate(0.5), V, E)
@@ -353,7 +353,7 @@ def test_bent_strip_with_principal_angles_folds(degrees):
 def test_strip_bent_through_several_turns_stays_consistent():
     V, T, F = strip_case(900.0)
     E = mesh.unique_edges(F)
-    plan = morph.prepare_morph(V, T, F)
+    plan = morph.bind(V, T, F)
     target_error = edge_error(T, V, E)
     worst = max(edge_error(plan.evaluate(t), V, E) for t in T_SAMPLES)
     assert worst <= target_error + STRIP_OVERSHOOT, (worst, target_error)
@@ -370,7 +370,7 @@ def test_bent_tube_keeps_its_volume_where_the_linear_blend_loses_it(interpolatio
     # Cross-check of the oracle: a 16-gon prism of radius 0.5 and length 4.
     prism = 0.5 * 16 * 0.5 ** 2 * np.sin(2 * np.pi / 16) * 4.0
     assert abs(rest - prism) <= 1e-12 * prism  # a sum of ~800 O(1) terms: rounding only
-    plan = morph.prepare_morph(V, T, F, interpolation=interpolation)
+    plan = morph.bind(V, T, F, interpolation=interpolation)
     morph_ratio = np.array([mesh.volume(plan.evaluate(t), F) for t in T_FINE]) / rest
     linear_ratio = np.array([mesh.volume((1 - t) * V + t * T, F) for t in T_FINE]) / rest
     assert np.all(np.abs(morph_ratio - 1.0) <= VOLUME_TOL), (
@@ -384,7 +384,7 @@ def test_bent_tube_keeps_its_volume_where_the_linear_blend_loses_it(interpolatio
 
 def test_islands_each_follow_their_own_rigid_motion_and_barycenter():
     V, T, F, parts = islands_rigid_case()
-    plan = morph.prepare_morph(V, T, F)
+    plan = morph.bind(V, T, F)
     assert plan.components == 3
     assert plan.excluded_faces == 0 and plan.warnings == []
     m = vertex_masses(V, F)
@@ -409,7 +409,7 @@ def test_islands_each_follow_their_own_rigid_motion_and_barycenter():
 def test_islands_of_general_shape_morph_finitely():
     V, T, F = islands_deformed_case()
     for interpolation in INTERPOLATIONS:
-        plan = morph.prepare_morph(V, T, F, interpolation=interpolation)
+        plan = morph.bind(V, T, F, interpolation=interpolation)
         for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
             assert np.all(np.isfinite(plan.evaluate(t))), (interpolation, t)
 
@@ -421,7 +421,7 @@ def test_loose_vertex_numbered_between_islands_moves_linearly():
                                          (Vb, Fb))
     T = V + [1.0, 2.0, 3.0]
     T[loose] = [-5.0, -5.0, -5.0]
-    plan = morph.prepare_morph(V, T, F)
+    plan = morph.bind(V, T, F)
     X = plan.evaluate(0.5)
     np.testing.assert_allclose(X[loose], 0.5 * (V[loose] + T[loose]), rtol=0,
                                atol=COPY_TOL * bbox_size(V, T))
@@ -440,7 +440,7 @@ def test_hard_path_constraint_is_followed_exactly():
     V, T, F = grid_wave_case()
     v = 30  # an interior vertex
     path = bump_path(V, T, v)
-    plan = morph.prepare_morph(V, T, F, path_constraints=[morph.PathConstraint([v], path)])
+    plan = morph.bind(V, T, F, path_constraints=[morph.PathConstraint([v], path)])
     scale = bbox_size(V, T)
     for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
         X = plan.evaluate(t)
@@ -460,7 +460,7 @@ def test_hard_constraint_on_several_vertices_in_ascending_order():
     def path(t):
         return (1 - t) * V[idx] + t * T[idx] + np.sin(np.pi * t) * bumps
 
-    plan = morph.prepare_morph(V, T, F, path_constraints=[morph.PathConstraint(idx, path)])
+    plan = morph.bind(V, T, F, path_constraints=[morph.PathConstraint(idx, path)])
     for t in T_SAMPLES:
         np.testing.assert_allclose(plan.evaluate(t)[idx], path(t), rtol=0,
                                    atol=PATH_TOL * bbox_size(V, T))
@@ -474,7 +474,7 @@ def test_hard_constraint_vertex_order_is_respected():
     def path(t):
         return (1 - t) * V[idx] + t * T[idx] + np.sin(np.pi * t) * bumps
 
-    plan = morph.prepare_morph(V, T, F, path_constraints=[morph.PathConstraint(idx, path)])
+    plan = morph.bind(V, T, F, path_constraints=[morph.PathConstraint(idx, path)])
     np.testing.assert_allclose(plan.evaluate(0.5)[idx], path(0.5), rtol=0,
                                atol=PATH_TOL * bbox_size(V, T))
 
@@ -498,7 +498,7 @@ def test_soft_constraint_gets_closer_as_its_weight_grows():
     for t in (0.25, 0.5, 0.75):
         dist = []
         for w in SOFT_WEIGHTS:
-            plan = morph.prepare_morph(V, T, F, path_constraints=[
+            plan = morph.bind(V, T, F, path_constraints=[
                 pin, morph.PathConstraint([v], path, weight=w)])
             dist.append(np.linalg.norm(plan.evaluate(t)[v] - path(t)[0]))
         assert all(a > b for a, b in zip(dist, dist[1:])), (t, dist)
@@ -511,7 +511,7 @@ def test_soft_constraint_alone_holds_a_component():
     V, T, F = grid_wave_case()
     v = 30
     path = bump_path(V, T, v)
-    plan = morph.prepare_morph(V, T, F, path_constraints=[
+    plan = morph.bind(V, T, F, path_constraints=[
         morph.PathConstraint([v], path, weight=1e4)])
     # As in the test above with a pin: w = 1e4 comes within 2e-5 of a 0.5 bump.
     assert np.linalg.norm(plan.evaluate(0.5)[v] - path(0.5)[0]) < SOFT_CLOSE * 0.5
@@ -525,7 +525,7 @@ def test_barycenter_follows_a_given_curve():
     def curve(t):
         return np.array([np.cos(t), np.sin(t), t * t])
 
-    plan = morph.prepare_morph(V, T, F, barycenter_paths={0: curve})
+    plan = morph.bind(V, T, F, barycenter_paths={0: curve})
     for t in T_SAMPLES:
         c = barycenter(plan.evaluate(t), everything, m)
         assert np.abs(c - curve(t)).max() <= BARYCENTER_TOL * bbox_size(V, T), t
@@ -539,9 +539,9 @@ def test_one_extra_turn_adds_360_degrees(rng):
     u = rng.normal(size=3)
     u /= np.linalg.norm(u)
     T = V @ rotation(u, 60.0).T + [1.0, 0.0, -1.0]
-    p0 = morph.prepare_morph(V, T, F)
-    p1 = morph.prepare_morph(V, T, F, turns=1)
-    p2 = morph.prepare_morph(V, T, F, turns=2)
+    p0 = morph.bind(V, T, F)
+    p1 = morph.bind(V, T, F, turns=1)
+    p2 = morph.bind(V, T, F, turns=2)
     n0, n1, n2 = (np.linalg.norm(p.omega, axis=1) for p in (p0, p1, p2))
     np.testing.assert_allclose(n0, np.radians(60.0), atol=ANGLE_TOL)
     np.testing.assert_allclose(n1 - n0, 2 * np.pi, atol=ANGLE_TOL)
@@ -566,7 +566,7 @@ def test_turns_per_component():
     for idx in (a, b):
         c = V[idx].mean(0)
         T[idx] = c + (V[idx] - c) @ rotation((0, 0, 1), 90.0).T
-    plan = morph.prepare_morph(V, T, F, turns=[0, 1])
+    plan = morph.bind(V, T, F, turns=[0, 1])
     theta = np.linalg.norm(plan.omega, axis=1)
     # Faces of island a come first (combine keeps the order), so they are component 0.
     np.testing.assert_allclose(theta[:len(Fa)], np.radians(90.0), atol=ANGLE_TOL)
@@ -578,8 +578,8 @@ def test_extra_turn_on_a_bend_whose_angle_changes_sign():
     # A 90 deg bend turned back by 45 deg: face angles run from -45 to +45 deg about z.
     T = mm.bend(V, np.radians(90.0), 20.0) @ rotation((0, 0, 1), -45.0).T
     E = mesh.unique_edges(F)
-    p0 = morph.prepare_morph(V, T, F)
-    p1 = morph.prepare_morph(V, T, F, turns=1)
+    p0 = morph.bind(V, T, F)
+    p1 = morph.bind(V, T, F, turns=1)
     shift = p1.omega[:, 2] - p0.omega[:, 2]
     assert np.allclose(shift, shift[0]) and np.isclose(abs(shift[0]), 2 * np.pi), (
         f"per-face shift ranges over [{np.degrees(shift.min()):.0f}, "
@@ -598,7 +598,7 @@ def nway_case():
 
 def test_nway_one_hot_weights_reproduce_each_key_and_zeros_the_basis():
     V, keys, F = nway_case()
-    plan = morph.prepare_blend(V, keys, F)
+    plan = morph.bind_blend(V, keys, F)
     scale = bbox_size(V, *keys)
     for k, key in enumerate(keys):
         w = np.zeros(len(keys))
@@ -610,8 +610,8 @@ def test_nway_one_hot_weights_reproduce_each_key_and_zeros_the_basis():
 
 def test_nway_single_key_is_the_two_key_morph():
     V, keys, F = nway_case()
-    blend = morph.prepare_blend(V, [keys[0]], F)
-    plan = morph.prepare_morph(V, keys[0], F)
+    blend = morph.bind_blend(V, [keys[0]], F)
+    plan = morph.bind(V, keys[0], F)
     for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
         a, b = blend.evaluate([t]), plan.evaluate(t)
         assert np.abs(a - b).max() <= BLEND_RTOL * np.abs(b).max(), t
@@ -625,7 +625,7 @@ def test_nway_blends_commuting_rotations_in_the_lie_algebra(rng):
     u /= np.linalg.norm(u)
     c = V.mean(0)
     keys = [c + (V - c) @ rotation(u, a).T for a in (100.0, 160.0)]
-    plan = morph.prepare_blend(V, keys, F)
+    plan = morph.bind_blend(V, keys, F)
     E = mesh.unique_edges(F)
     for w, degrees in (((0.5, 0.5), 130.0), ((1.0, 1.0), 260.0), ((0.25, -0.5), -55.0)):
         X = plan.evaluate(np.array(w))
@@ -652,7 +652,7 @@ def collapsed_corner_case():
 
 def test_zero_area_face_in_the_target_is_excluded_and_reported():
     V, T, F, corner = collapsed_corner_case()
-    plan = morph.prepare_morph(V, T, F)
+    plan = morph.bind(V, T, F)
     assert plan.excluded_faces == 1
     assert len(plan.warnings) == 1 and "1" in plan.warnings[0]
     scale = bbox_size(V, T)
@@ -667,10 +667,10 @@ def test_zero_area_face_in_the_target_is_excluded_and_reported():
 
 def test_zero_area_face_in_the_source_and_in_a_blend_key_is_excluded():
     V, T, F, corner = collapsed_corner_case()
-    plan = morph.prepare_morph(T, V, F)  # the collapsed pose as the source
+    plan = morph.bind(T, V, F)  # the collapsed pose as the source
     assert plan.excluded_faces == 1 and plan.warnings
     assert np.all(np.isfinite(plan.evaluate(0.5)))
-    blend = morph.prepare_blend(V, [T, mm.wave(V)], F)
+    blend = morph.bind_blend(V, [T, mm.wave(V)], F)
     assert blend.excluded_faces == 1 and blend.warnings
     assert np.all(np.isfinite(blend.evaluate([0.5, 0.5])))
 
@@ -699,7 +699,8 @@ def bad_inputs():
         "nan_source": (nan_V, T, F, {}, "NaN"),
         "inf_target": (V, inf_T, F, {}, "infinite"),
         "bad_interpolation": (V, T, F, {"interpolation": "slerp"}, "interpolation"),
-        "bad_anchoring": (V, T, F, {"anchoring": "nowhere"}, "anchoring"),
+        "turns_without_consistency": (
+            V, T, F, {"turns": 1, "rotation_consistency": False}, "rotation_consistency"),
         "constraint_without_vertices": (
             V, T, F, {"path_constraints": [pc([], straight)]}, "no vertices"),
         "constraint_vertex_out_of_range": (
@@ -719,32 +720,32 @@ BAD_INPUTS = bad_inputs()
 @pytest.mark.parametrize("name", sorted(BAD_INPUTS))
 def test_bad_input_raises_value_error(name):
     V, T, F, options, word = BAD_INPUTS[name]
-    expect_value_error(lambda: morph.prepare_morph(V, T, F, **options), (), word)
+    expect_value_error(lambda: morph.bind(V, T, F, **options), (), word)
 
 
 def test_bad_input_at_evaluate_raises_value_error():
     V, T, F = grid_wave_case()
     pc = morph.PathConstraint
-    wrong_shape = morph.prepare_morph(
+    wrong_shape = morph.bind(
         V, T, F, path_constraints=[pc([4, 5], lambda t: np.zeros((3, 3)))])
     expect_value_error(wrong_shape.evaluate, (0.5,), "shape")
-    nan_curve = morph.prepare_morph(
+    nan_curve = morph.bind(
         V, T, F, path_constraints=[pc([4], lambda t: np.full((1, 3), np.nan))])
     expect_value_error(nan_curve.evaluate, (0.5,), "NaN")
-    plan = morph.prepare_morph(V, T, F)
+    plan = morph.bind(V, T, F)
     expect_value_error(plan.evaluate, (np.nan,), "finite")
     expect_value_error(plan.evaluate, (np.inf,), "finite")
 
 
 def test_bad_blend_input_raises_value_error():
     V, T, F = grid_wave_case()
-    expect_value_error(morph.prepare_blend, (V, [], F), "keys")
-    expect_value_error(morph.prepare_blend, (V, [T[:-1]], F), "keys")
-    expect_value_error(morph.prepare_blend, (V, [T, T[:, :2]], F), "keys")
+    expect_value_error(morph.bind_blend, (V, [], F), "keys")
+    expect_value_error(morph.bind_blend, (V, [T[:-1]], F), "keys")
+    expect_value_error(morph.bind_blend, (V, [T, T[:, :2]], F), "keys")
     nan_T = T.copy()
     nan_T[0, 0] = np.nan
-    expect_value_error(morph.prepare_blend, (V, [nan_T], F), "NaN")
-    plan = morph.prepare_blend(V, [T, mm.wave(V, amplitude=0.1)], F)
+    expect_value_error(morph.bind_blend, (V, [nan_T], F), "NaN")
+    plan = morph.bind_blend(V, [T, mm.wave(V, amplitude=0.1)], F)
     expect_value_error(plan.evaluate, ([0.5],), "weights")
     expect_value_error(plan.evaluate, ([[0.5, 0.5]],), "weights")
     expect_value_error(plan.evaluate, ([0.5, np.nan],), "NaN")
@@ -788,12 +789,12 @@ def test_a_3d_bar_twisted_past_full_turns_keeps_its_sections(turn_deg, keep):
     0.98, 0.97, 0.88 of rest for 270, 360, 720 deg); the bounds leave a margin."""
     V, T, F, rings = _twisted_box(turn_deg)
     rest = _ring_areas(V, rings)
-    plan = morph.prepare_morph(V, T, F)
+    plan = morph.bind(V, T, F)
     for t in (0.25, 0.5, 0.75):
         assert (_ring_areas(plan.evaluate(t), rings) / rest).min() >= keep, t
     if turn_deg >= 360:
         # The test can fail: principal angles lose the turn and crush the middle.
-        principal = morph.prepare_morph(V, T, F, rotation_consistency=False).evaluate(0.5)
+        principal = morph.bind(V, T, F, rotation_consistency=False).evaluate(0.5)
         assert (_ring_areas(principal, rings) / rest).min() < 0.5
 
 
@@ -838,7 +839,7 @@ def test_frame_products_equal_the_maps_from_their_definition(case, interpolation
     from core.gradient_field import GradientField
 
     V, T, F = PRODUCT_CASES[case]()
-    plan = morph.prepare_morph(V, T, F, interpolation=interpolation, turns=turns)
+    plan = morph.bind(V, T, F, interpolation=interpolation, turns=turns)
     assert np.abs(plan.remainders).max() > 0.01  # the remainder part is exercised
     field = GradientField(V, F)
     for t in (-0.5, 0.3, 1.0, 1.7):
@@ -854,10 +855,10 @@ def test_large_meshes_take_the_float32_two_thread_path_to_the_same_result(
 
     V, T, F = twisted_bent_tube(64, 160)
     assert len(F) >= max(morph._FLOAT32_FACES, morph._PARALLEL_FACES)
-    fast = morph.prepare_morph(V, T, F, interpolation=interpolation)
+    fast = morph.bind(V, T, F, interpolation=interpolation)
     monkeypatch.setattr(morph, "_FLOAT32_FACES", 10 ** 9)
     monkeypatch.setattr(morph, "_PARALLEL_FACES", 10 ** 9)
-    exact = morph.prepare_morph(V, T, F, interpolation=interpolation)
+    exact = morph.bind(V, T, F, interpolation=interpolation)
     field = GradientField(V, F)
     size = bbox_size(V, T)
     for t in (0.0, 0.35, 1.0, 1.4):
@@ -916,7 +917,7 @@ def test_blend_products_equal_the_maps_from_their_definition(weights):
     from core.gradient_field import GradientField
 
     V, keys, F = blend_case()
-    plan = morph.prepare_blend(V, keys, F)
+    plan = morph.bind_blend(V, keys, F)
     expected = GradientField(V, F).divergence(plan.face_maps(weights))
     err = np.abs(plan.rhs(weights) - expected).max() / np.abs(expected).max()
     assert err <= PRODUCTS_RTOL, err
@@ -927,10 +928,10 @@ def test_large_blends_take_the_float32_two_thread_path_to_the_same_result(monkey
     V, T, F = twisted_bent_tube(64, 160)
     keys = [T, V * [2.5, 1.0, 1.0]]
     assert len(F) >= max(morph._FLOAT32_FACES, morph._PARALLEL_FACES)
-    fast = morph.prepare_blend(V, keys, F)
+    fast = morph.bind_blend(V, keys, F)
     monkeypatch.setattr(morph, "_FLOAT32_FACES", 10 ** 9)
     monkeypatch.setattr(morph, "_PARALLEL_FACES", 10 ** 9)
-    exact = morph.prepare_blend(V, keys, F)
+    exact = morph.bind_blend(V, keys, F)
     size = bbox_size(V, *keys)
     for weights in ((0.5, 0.5), (1.0, 0.0), (0.2, 1.3)):
         assert np.abs(fast.evaluate(weights) - exact.evaluate(weights)).max() <= (

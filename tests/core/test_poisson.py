@@ -188,7 +188,7 @@ def test_handles_land_exactly_and_anchor_stays(bar, rng, order, blend, backend):
         affine(rotvec(rng.normal(size=3) * 2.0), rng.normal(size=3), bar.V[handle].mean(0)),
         affine(rotvec(rng.normal(size=3)) @ stretch, rng.normal(size=3)),
     ])
-    P = plan.solve(transforms)
+    P = plan.evaluate(transforms)
     assert P.shape == bar.V.shape and np.all(np.isfinite(P))
     assert_exact(P[anchor], bar.V[anchor], "anchor moved")
     assert_exact(P[handle], apply(transforms[0], bar.V[handle]), "handle 0 off its transform")
@@ -199,7 +199,7 @@ def test_handles_land_exactly_and_anchor_stays(bar, rng, order, blend, backend):
 def test_identity_transforms_give_the_rest_mesh(bar, backend):
     anchor, handle = ends(bar)
     plan = poisson.bind(bar.V, bar.F, anchor, [handle], backend=backend)
-    P = plan.solve(np.eye(4)[None])
+    P = plan.evaluate(np.eye(4)[None])
     np.testing.assert_allclose(P, bar.V, rtol=0, atol=1e-10)
 
 
@@ -209,7 +209,7 @@ def test_solve_matches_the_shared_poisson_system(bar, rng):
     anchor, handle = ends(bar)
     plan = poisson.bind(bar.V, bar.F, anchor, [handle])
     M = affine(rotvec([0.4, -1.1, 0.7]) @ np.diag([1.3, 0.9, 1.1]), [0.5, 1.0, -0.3])
-    P = plan.solve(M[None])
+    P = plan.evaluate(M[None])
     field = gradient_field.GradientField(bar.V, bar.F)
     fixed = np.concatenate([anchor, handle])
     values = np.concatenate([bar.V[anchor], apply(M, bar.V[handle])])
@@ -223,7 +223,7 @@ def test_solve_matches_the_shared_poisson_system(bar, rng):
 
 
 def test_bend_rotation_grows_from_anchor_to_handle_without_stretch(bar, bar_plan):
-    P = bar_plan.solve(bend_transform(bar)[None])
+    P = bar_plan.evaluate(bend_transform(bar)[None])
     d = bar_plan.distortion(P)
     centroid_x = bar.V[bar.F].mean(axis=1)[:, 0]
     angle = np.degrees(d.angle)
@@ -245,7 +245,7 @@ def test_twist_full_turn_keeps_every_cross_section(bar, bar_plan):
     worst = 0.0
     for degrees in range(30, 361, 30):
         M = affine(rotvec([np.radians(degrees), 0.0, 0.0]))
-        P = bar_plan.solve(M[None], rotation_reference=bar_plan.handle_logs)
+        P = bar_plan.evaluate(M[None], rotation_reference=bar_plan.handle_logs)
         ratio = ring_areas(P, bar.rings) / rest
         worst = max(worst, np.abs(ratio - 1.0).max())
         assert np.abs(ratio - 1.0).max() <= 0.10, (degrees, ratio.min(), ratio.max())
@@ -259,11 +259,11 @@ def test_linear_blend_collapses_a_half_turn(bar):
     and the twist test above fails for it."""
     anchor, handle = ends(bar)
     plan = poisson.bind(bar.V, bar.F, anchor, [handle], blend="linear")
-    P = plan.solve(affine(rotvec([np.pi, 0.0, 0.0]))[None])
+    P = plan.evaluate(affine(rotvec([np.pi, 0.0, 0.0]))[None])
     ratio = ring_areas(P, bar.rings) / ring_areas(bar.V, bar.rings)
     assert ratio.min() < 0.1, ratio.min()
     plan.blend = "logexp"
-    P = plan.solve(affine(rotvec([np.pi, 0.0, 0.0]))[None])
+    P = plan.evaluate(affine(rotvec([np.pi, 0.0, 0.0]))[None])
     assert (ring_areas(P, bar.rings) / ring_areas(bar.V, bar.rings)).min() > 0.9
 
 
@@ -280,7 +280,7 @@ def test_keyframed_two_turns_twist_two_full_turns(bar):
     anchor, handle = ends(bar)
     plan = poisson.bind(bar.V, bar.F, anchor, [handle])
     for degrees in range(20, 721, 20):
-        P = plan.solve(affine(rotvec([np.radians(degrees), 0.0, 0.0]))[None],
+        P = plan.evaluate(affine(rotvec([np.radians(degrees), 0.0, 0.0]))[None],
                        rotation_reference=plan.handle_logs)
     np.testing.assert_allclose(plan.handle_logs, [[4.0 * np.pi, 0.0, 0.0]], atol=1e-9)
     turns = ring_turns(P, bar)
@@ -303,7 +303,7 @@ def test_rotation_reference_reads_270_as_270(bar_plan):
 
     assert mid_angle(None) == pytest.approx(-45.0, abs=1e-6)
     assert mid_angle([[0.0, 0.0, np.radians(240.0)]]) == pytest.approx(135.0, abs=1e-6)
-    bar_plan.solve(M, rotation_reference=[[0.0, 0.0, np.radians(240.0)]])
+    bar_plan.evaluate(M, rotation_reference=[[0.0, 0.0, np.radians(240.0)]])
     np.testing.assert_allclose(bar_plan.handle_logs, [[0.0, 0.0, np.radians(270.0)]], atol=1e-9)
 
 
@@ -315,7 +315,7 @@ def test_scale_grows_log_linearly_along_the_field(bar, bar_plan):
     M = np.eye(4)
     M[:3, :3] *= 2.0
     M[0, 3] = grown - 2.0 * L
-    P = bar_plan.solve(M[None])
+    P = bar_plan.evaluate(M[None])
     d = bar_plan.distortion(P)
     w = bar_plan.face_weights[:, 0]
     log_scale = d.log_scale[bar_plan.keep]
@@ -337,8 +337,8 @@ def test_still_handle_acts_as_anchor(bar, rng):
     anchor, handle = ends(bar)
     middle = np.flatnonzero(np.abs(bar.V[:, 0] - 4.0) < 1e-9)
     M = affine(rotvec([0.3, 1.2, -0.4]) * 1.0, [0.0, 2.0, 1.0], bar.V[handle].mean(0))
-    two = poisson.bind(bar.V, bar.F, anchor, [handle, middle]).solve(np.stack([M, np.eye(4)]))
-    one = poisson.bind(bar.V, bar.F, np.concatenate([anchor, middle]), [handle]).solve(M[None])
+    two = poisson.bind(bar.V, bar.F, anchor, [handle, middle]).evaluate(np.stack([M, np.eye(4)]))
+    one = poisson.bind(bar.V, bar.F, np.concatenate([anchor, middle]), [handle]).evaluate(M[None])
     np.testing.assert_allclose(two, one, rtol=0, atol=1e-10)
 
 
@@ -353,7 +353,7 @@ def test_two_handles_mirror_symmetric_bend(bar):
     turn = np.radians(40.0)
     Mr = affine(rotvec([0.0, 0.0, turn]), [0.0, 1.5, 0.0], [L, 0.0, 0.0])
     Ml = affine(rotvec([0.0, 0.0, -turn]), [0.0, 1.5, 0.0], [0.0, 0.0, 0.0])
-    P = plan.solve(np.stack([Ml, Mr]))
+    P = plan.evaluate(np.stack([Ml, Mr]))
     mirror = np.diag([-1.0, 1.0, 1.0])
     image = bar.V @ mirror + [L, 0.0, 0.0]
     # Vertex matching its mirror image (the bar is symmetric about x = L/2).
@@ -371,7 +371,7 @@ def test_two_handles_without_anchor_translate_the_mesh(bar):
     anchor, handle = ends(bar)
     plan = poisson.bind(bar.V, bar.F, None, [anchor, handle])
     t = np.array([0.3, -2.0, 5.0])
-    P = plan.solve(np.stack([affine(translation=t)] * 2))
+    P = plan.evaluate(np.stack([affine(translation=t)] * 2))
     np.testing.assert_allclose(P, bar.V + t, rtol=0, atol=1e-9)
     np.testing.assert_allclose(plan.weights.sum(axis=1), 1.0, atol=1e-9)
 
@@ -419,7 +419,7 @@ def test_face_maps_of_several_handles(rng, rotation, stretch):
     expected = blended_maps_oracle(plan, transforms)
     scale = np.abs(expected).max(axis=(1, 2), keepdims=True)
     np.testing.assert_allclose(maps / scale, expected / scale, rtol=0, atol=MAP_ATOL)
-    assert_exact(plan.solve(transforms)[groups[1]], apply(transforms[1], bar.V[groups[1]]))
+    assert_exact(plan.evaluate(transforms)[groups[1]], apply(transforms[1], bar.V[groups[1]]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -439,7 +439,7 @@ def test_euler_at_gimbal_lock_equals_rotation_vector_and_quaternion(bar, bar_pla
         "rotvec": Rotation.from_rotvec(euler.as_rotvec()).as_matrix(),
         "quaternion": Rotation.from_quat(euler.as_quat()).as_matrix(),
     }
-    results = {name: bar_plan.solve(affine(R, [0.0, 1.0, 0.5], center)[None])
+    results = {name: bar_plan.evaluate(affine(R, [0.0, 1.0, 0.5], center)[None])
                for name, R in paths.items()}
     for name, P in results.items():
         np.testing.assert_allclose(P, results["euler"], rtol=0, atol=1e-9, err_msg=name)
@@ -478,7 +478,7 @@ def test_biharmonic_order_bends_smoothly(bar):
     plan = poisson.bind(bar.V, bar.F, anchor, [handle], order=2)
     assert plan.order == 2
     M = bend_transform(bar)
-    P = plan.solve(M[None])
+    P = plan.evaluate(M[None])
     assert_exact(P[handle], apply(M, bar.V[handle]))
     assert_exact(P[anchor], bar.V[anchor])
     d = plan.distortion(P)
@@ -488,7 +488,7 @@ def test_biharmonic_order_bends_smoothly(bar):
     # Biharmonic weights leave the constraints with zero slope: the first bin turns less than
     # with harmonic weights.
     harmonic = poisson.bind(bar.V, bar.F, anchor, [handle]).distortion(
-        poisson.bind(bar.V, bar.F, anchor, [handle]).solve(M[None]))
+        poisson.bind(bar.V, bar.F, anchor, [handle]).evaluate(M[None]))
     first = cross_section_means(np.degrees(harmonic.angle), centroid_x, bar.x[-1])[0]
     assert means[0] < first
 
@@ -525,19 +525,19 @@ def test_bad_groups_are_reported_in_words(bar):
 
 
 def test_bad_transforms_are_reported_and_leave_the_plan_unchanged(bar_plan):
-    bar_plan.solve(affine(rotvec([0.0, 0.0, 1.0]))[None])
+    bar_plan.evaluate(affine(rotvec([0.0, 0.0, 1.0]))[None])
     logs = bar_plan.handle_logs.copy()
     mirror = np.diag([-1.0, 1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match=r"handles\[0\].*mirrors"):
-        bar_plan.solve(mirror[None])
+        bar_plan.evaluate(mirror[None])
     with pytest.raises(ValueError, match=r"expected shape \(1, 4, 4\)"):
-        bar_plan.solve(np.stack([np.eye(4)] * 2))
+        bar_plan.evaluate(np.stack([np.eye(4)] * 2))
     with pytest.raises(ValueError, match="rotation_reference"):
-        bar_plan.solve(np.eye(4)[None], rotation_reference=np.zeros((2, 3)))
+        bar_plan.evaluate(np.eye(4)[None], rotation_reference=np.zeros((2, 3)))
     bad_row = np.eye(4)
     bad_row[3, 0] = 1.0
     with pytest.raises(ValueError, match="bottom row"):
-        bar_plan.solve(bad_row[None])
+        bar_plan.evaluate(bad_row[None])
     np.testing.assert_array_equal(bar_plan.handle_logs, logs)
     with pytest.raises(ValueError, match="blend"):
         bar_plan.blend = "quadratic"
@@ -555,10 +555,10 @@ def test_zero_area_faces_are_left_out_and_reported(bar, order):
     assert any("2 zero-area face" in w for w in plan.warnings), plan.warnings
     assert plan.keep.sum() == len(F)
     M = bend_transform(bar)
-    P = plan.solve(M[None])
+    P = plan.evaluate(M[None])
     assert np.all(np.isfinite(P))
     assert_exact(P[handle], apply(M, V[handle]))
-    reference = poisson.bind(V, F, anchor, [handle], order=order).solve(M[None])
+    reference = poisson.bind(V, F, anchor, [handle], order=order).evaluate(M[None])
     np.testing.assert_allclose(P, reference, rtol=0, atol=1e-9)
     d = plan.distortion(P)
     assert np.all(np.isnan(d.angle[-2:])) and np.all(np.isfinite(d.angle[:-2]))
@@ -574,9 +574,9 @@ def test_unconstrained_island_and_loose_vertex_stay_at_rest(bar, order):
     assert any("1 island" in w and "8 vertices" in w for w in plan.warnings), plan.warnings
     assert any("1 vertex" in w and "no face" in w for w in plan.warnings), plan.warnings
     M = bend_transform(bar)
-    P = plan.solve(M[None])
+    P = plan.evaluate(M[None])
     np.testing.assert_array_equal(P[len(bar.V):], V[len(bar.V):])
-    alone = poisson.edit(bar.V, bar.F, anchor, [handle], M[None], order=order)
+    alone = poisson.bind(bar.V, bar.F, anchor, [handle], order=order).evaluate(M[None])
     np.testing.assert_allclose(P[:len(bar.V)], alone, rtol=0, atol=1e-9)
     assert np.all(plan.weights[len(bar.V):] == 0.0)
 
@@ -590,7 +590,7 @@ def test_island_with_its_own_handle_moves_with_it(bar):
     plan = poisson.bind(V, F, anchor, [handle, cube_handle])
     assert not plan.warnings
     M = affine(rotvec([0.0, 0.5, 0.0]), [1.0, 0.0, 0.0], Vc.mean(0))
-    P = plan.solve(np.stack([np.eye(4), M]))
+    P = plan.evaluate(np.stack([np.eye(4), M]))
     # One handle and no anchor on the island: the island follows it rigidly.
     np.testing.assert_allclose(P[len(bar.V):], apply(M, Vc), rtol=0, atol=1e-9)
 
@@ -629,8 +629,13 @@ def test_same_topology(bar_plan, bar):
     assert not bar_plan.same_topology(len(bar.V), bar.F[:, ::-1])
 
 
-def test_edit_is_bind_then_solve(bar):
+def test_evaluate_depends_only_on_its_transforms(bar):
+    # A plan is bound once and evaluated per frame: a frame must not depend on the frames
+    # evaluated before it (no state but the explicit rotation reference).
     anchor, handle = ends(bar)
+    plan = poisson.bind(bar.V, bar.F, anchor, [handle])
     M = bend_transform(bar, 60.0)
-    np.testing.assert_array_equal(poisson.edit(bar.V, bar.F, anchor, [handle], M[None]),
-                                  poisson.bind(bar.V, bar.F, anchor, [handle]).solve(M[None]))
+    first = plan.evaluate(M[None])
+    plan.evaluate(bend_transform(bar, 20.0)[None])
+    np.testing.assert_array_equal(plan.evaluate(M[None]), first)
+    assert np.abs(first - bar.V).max() > 0.1  # the bend moved the bar
