@@ -66,7 +66,7 @@ import numpy as np
 from scipy.sparse import csgraph, csr_matrix
 from scipy.sparse import vstack as sp_vstack
 
-from . import _checks, cage_green, cage_mvc, mesh, polar, so3, sym
+from . import _checks, cage_green, cage_mvc, kernels, mesh, polar, so3, sym
 
 METHODS = ("mvc", "green", "logexp")
 DEFAULT_CHUNK = 256
@@ -258,116 +258,6 @@ def _localise(shares, cutoff):
     return w
 
 
-# --------------------------------------------------------------------------------------------
-# Fast per-point exponentials on component arrays
-
-
-def _rotation_coefficients(wx, wy, wz):
-    """cos theta, sin(theta) / theta, (1 - cos theta) / theta^2 of rotation vectors."""
-    theta2 = wx * wx
-    theta2 += wy * wy
-    theta2 += wz * wz
-    theta = np.sqrt(theta2)
-    c = np.cos(theta)
-    small = theta < 1e-4
-    safe = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(theta) / safe)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - c) / (safe * safe))
-    return c, a, b
-
-
-def _rotate(wx, wy, wz, vx, vy, vz):
-    """exp(hat w) v by Rodrigues' formula in vector form (no matrix is formed)."""
-    c, a, b = _rotation_coefficients(wx, wy, wz)
-    dot = wx * vx + wy * vy + wz * vz
-    dot *= b
-    return (
-        c * vx + a * (wy * vz - wz * vy) + dot * wx,
-        c * vy + a * (wz * vx - wx * vz) + dot * wy,
-        c * vz + a * (wx * vy - wy * vx) + dot * wz,
-    )
-
-
-def _expm1_ratio(x):
-    """expm1(x) / x, 1 at 0."""
-    safe = np.where(x == 0.0, 1.0, x)
-    return np.where(x == 0.0, 1.0, np.expm1(safe) / safe)
-
-
-def _traceless_exp_coefficients(a00, a11, a22, m01, m02, m12):
-    """Coefficients of exp M for traceless symmetric M (entries as arrays).
-
-    Eigenvalues in closed form (trigonometric solution of the characteristic cubic), then
-    the Newton form of the interpolating polynomial,
-    ``exp M = e^l1 I + f[l1, l2] (M - l1) + f[l1, l2, l3] (M - l1)(M - l2)``, with divided
-    differences written through expm1 so equal or close eigenvalues lose nothing (an
-    eigenvalue error e only perturbs the result by O(e^2)). Returns ``(l1, e1, c1, c2)`` with
-    ``exp M = e1 I + c1 B + c2 B^2``, ``B = M - l1 I``.
-    """
-    j2 = 0.5 * (a00 * a00 + a11 * a11 + a22 * a22) + m01 * m01 + m02 * m02 + m12 * m12
-    j3 = (a00 * (a11 * a22 - m12 * m12) - m01 * (m01 * a22 - m12 * m02)
-          + m02 * (m01 * m12 - a11 * m02))
-    r = np.sqrt(j2 / 3.0)
-    r3 = r * r * r
-    positive = r3 > 0.0
-    q = np.where(positive, j3 / (2.0 * np.where(positive, r3, 1.0)), 0.0)
-    ang = np.arccos(np.clip(q, -1.0, 1.0)) / 3.0
-    l1 = 2.0 * r * np.cos(ang)
-    l3 = 2.0 * r * np.cos(ang + 2.0 * np.pi / 3.0)
-    l2 = -l1 - l3
-    e2 = np.exp(l2)
-    g12 = l1 - l2
-    d12 = e2 * _expm1_ratio(g12)
-    d23 = np.exp(l3) * _expm1_ratio(l2 - l3)
-    spread = l1 - l3
-    tight = spread < 1e-5
-    c2 = np.where(tight, 0.5 * e2, (d12 - d23) / np.where(tight, 1.0, spread))
-    e1 = e2 + g12 * d12
-    c1 = d12 + c2 * g12
-    return l1, e1, c1, c2
-
-
-def _symmetric_apply(a00, a11, a22, m01, m02, m12, vx, vy, vz):
-    """M v for symmetric M given by its entries."""
-    return (
-        a00 * vx + m01 * vy + m02 * vz,
-        m01 * vx + a11 * vy + m12 * vz,
-        m02 * vx + m12 * vy + a22 * vz,
-    )
-
-
-def _traceless_exp_apply(a00, a11, a22, m01, m02, m12, vx, vy, vz):
-    """exp(M) v for traceless symmetric M (entries as arrays)."""
-    l1, e1, c1, c2 = _traceless_exp_coefficients(a00, a11, a22, m01, m02, m12)
-    b00, b11, b22 = a00 - l1, a11 - l1, a22 - l1
-    u = _symmetric_apply(b00, b11, b22, m01, m02, m12, vx, vy, vz)
-    w = _symmetric_apply(b00, b11, b22, m01, m02, m12, *u)
-    return tuple(e1 * v + c1 * ui + c2 * wi for v, ui, wi in zip((vx, vy, vz), u, w))
-
-
-def _rotation_exp(omega):
-    """Rotation matrices of rotation vectors (..., 3) -> (..., 3, 3) by the per-point path of
-    the log-exp deformer (agrees with ``so3.exp``)."""
-    w = _checks.batch(omega, (3,), "omega")
-    flat = w.reshape(-1, 3)
-    cols = [_rotate(flat[:, 0], flat[:, 1], flat[:, 2], *e) for e in np.eye(3)[:, :, None]]
-    R = np.stack([np.stack(c, -1) for c in cols], -1)
-    return R.reshape(w.shape[:-1] + (3, 3))
-
-
-def _symmetric_exp(Y):
-    """exp of symmetric matrices (..., 3, 3) by the per-point path of the log-exp deformer
-    (agrees with ``sym.exp``)."""
-    Y = _checks.batch(Y, (3, 3), "Y")
-    flat = Y.reshape(-1, 3, 3)
-    mean = np.trace(flat, axis1=1, axis2=2) / 3.0
-    entries = (flat[:, 0, 0] - mean, flat[:, 1, 1] - mean, flat[:, 2, 2] - mean,
-               flat[:, 0, 1], flat[:, 0, 2], flat[:, 1, 2])
-    cols = [_traceless_exp_apply(*entries, *e) for e in np.eye(3)[:, :, None]]
-    S = np.stack([np.stack(c, -1) for c in cols], -1) * np.exp(mean)[:, None, None]
-    return S.reshape(Y.shape)
-
-
 def _logexp_points(blended, center, x, origin, strengths, out):
     """Deformed points from blended parameters: one block of points.
 
@@ -385,8 +275,8 @@ def _logexp_points(blended, center, x, origin, strengths, out):
     mean = (p[3] + p[4] + p[5]) / 3.0
     stretch = (tau * (p[3] - mean), tau * (p[4] - mean), tau * (p[5] - mean),
                tau * p[6], tau * p[7], tau * p[8])
-    v = _traceless_exp_apply(*stretch, x[0], x[1], x[2])
-    v = _rotate(rho * p[0], rho * p[1], rho * p[2], *v)
+    v = kernels.traceless_exp_apply(stretch, (x[0], x[1], x[2]))
+    v = kernels.rotate((rho * p[0], rho * p[1], rho * p[2]), v)
     scale = np.exp(kap * mean)
     for i in range(3):
         out[:, i] = v[i] * scale + (p[9 + i] + origin[i])

@@ -34,7 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from . import _checks, mesh, polar, so3, sym
+from . import _checks, kernels, mesh, polar, so3, sym
 from .gradient_field import GradientField
 from .solve import DirichletSolver
 
@@ -48,7 +48,6 @@ _PARALLEL_FACES = 20000  # below this the thread hand-off costs more than it sav
 # halves are added and solved in float64.
 _FLOAT32_FACES = 20000
 _pool = None
-_NEXT = np.array([2, 3, 1])  # quaternion rows y, z, x: pairs xy, yz, zx
 
 
 def _thread_pool():
@@ -368,40 +367,6 @@ def _usable_faces(poses, faces, rel_tol):
 
 # ------------------------------------------------------------------ per-frame products
 
-def _quaternion_products(p, q):
-    """Hamilton products ``p q`` of quaternions stored by component, (4, ...) each: the
-    per-frame counterpart of ``quaternion.multiply`` (components first, no input checks and
-    no float64 conversion, so float32 halves stay float32)."""
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return np.stack([pw * qw - px * qx - py * qy - pz * qz,
-                     pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx,
-                     pw * qz + px * qy - py * qx + pz * qw])
-
-
-def _rotation_matrices(q):
-    """Rotation matrices (3, 3, n) of quaternions (4, n), unit up to rounding; entry by
-    entry, so no (n, 3, 3) stacking (``quaternion.as_matrix`` for per-frame layouts)."""
-    sq = q * q
-    twice = q + q
-    wv = q[0] * twice[1:]  # 2 w (x, y, z)
-    cyc = q[1:] * twice[_NEXT]  # 2 (xy, yz, zx)
-    ww, xx, yy, zz = sq
-    R = np.empty((3, 3, q.shape[1]), dtype=q.dtype)
-    a, b = ww - zz, xx - yy
-    np.add(a, b, out=R[0, 0])
-    np.subtract(a, b, out=R[1, 1])
-    np.subtract(ww + zz, xx + yy, out=R[2, 2])
-    np.subtract(cyc[0], wv[2], out=R[0, 1])
-    np.add(cyc[0], wv[2], out=R[1, 0])
-    np.subtract(cyc[1], wv[0], out=R[1, 2])
-    np.add(cyc[1], wv[0], out=R[2, 1])
-    np.subtract(cyc[2], wv[1], out=R[2, 0])
-    np.add(cyc[2], wv[1], out=R[0, 2])
-    return R
-
-
 class _PartedKernel:
     """A per-frame right-hand side ``G^T M T`` computed over the faces in parts.
 
@@ -500,7 +465,7 @@ class _FrameKernel(_PartedKernel):
         np.multiply(cos[0], sin[1], out=coef[0, 1])
         np.multiply(sin[0], cos[1], out=coef[1, 0])
         np.multiply(sin[0], sin[1], out=coef[1, 1])
-        R = _rotation_matrices(np.einsum("jn,jqn->qn", coef.reshape(4, size), part["basis"]))
+        R = kernels.quaternion_matrix(np.einsum("jn,jqn->qn", coef.reshape(4, size), part["basis"]))
         if self.linear:
             Sh = (1 - t) * part["vectors"][0]
             Sh += t * part["vectors"][1]
@@ -518,13 +483,9 @@ class _BlendKernel(_PartedKernel):
 
     On face f the map is ``A_f(w) = R_a1(w_1 phi_1) ... R_aK(w_K phi_K) exp(psi) exp(Y)``
     with ``psi = sum_k w_k psi_k`` and ``Y = sum_k w_k Y_k``. The rotations are multiplied as
-    quaternions. ``exp(Y) h_k`` is a Taylor series on the two corner vectors, after taking out
-    the mean ``tau = tr(Y) / 3`` (``exp(Y) = e^tau exp(Y - tau I)``); the series is cut
-    where its terms fall below double rounding. A per-face eigendecomposition for every face
-    made a frame 350 ms (numpy's batched ``eigh``, 200k faces, two keys); only faces whose
-    ``|Y - tau I|`` exceeds ``_SERIES_NORM`` take it (one pinched face in a key must not slow
-    every face down). Large meshes run in float32 like the two-key morph; the series'
-    rounding grows like ``e^(2 |Y - tau I|) <= e^2`` times the precision.
+    quaternions; ``exp(Y)`` is applied to the two corner vectors in closed form
+    (``kernels.sym_exp_apply``), never formed. Large meshes run in float32 like the two-key
+    morph.
     """
 
     def __init__(self, field, phi, axes, psi, Y):
@@ -532,7 +493,7 @@ class _BlendKernel(_PartedKernel):
             "halves": 0.5 * phi,  # (K, m)
             "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
             "psi": np.transpose(psi, (0, 2, 1)),  # (K, 3, m)
-            "Y": np.transpose(Y, (0, 2, 3, 1)),  # (K, 3, 3, m)
+            "Y": np.stack([Y[:, :, i, j] for i, j in kernels.SYM_PAIRS], axis=1),  # (K, 6, m)
             "h": field.corner_gradients})  # (2, 3, m)
 
     def _products(self, w, part):
@@ -540,66 +501,22 @@ class _BlendKernel(_PartedKernel):
         for k in np.flatnonzero(w):  # each key's turn, in key order
             angle = w[k] * part["halves"][k]
             turn = np.concatenate([np.cos(angle)[None], np.sin(angle) * part["axes"][k]])
-            q = turn if q is None else _quaternion_products(q, turn)
+            q = turn if q is None else kernels.quaternion_product(q, turn)
         psi = np.einsum("k,kdm->dm", w, part["psi"])
         theta = np.sqrt(np.einsum("dm,dm->m", psi, psi))
         half = 0.5 * theta
         scale = np.where(theta > 0, np.sin(half) / np.where(theta > 0, theta, 1.0), 0.5)
         remainder = np.concatenate([np.cos(half)[None], scale * psi])
-        q = remainder if q is None else _quaternion_products(q, remainder)
-        R = _rotation_matrices(q)
-
-        Y = np.einsum("k,kijm->ijm", w, part["Y"])
-        tau = (Y[0, 0] + Y[1, 1] + Y[2, 2]) / 3.0
-        for i in range(3):
-            Y[i, i] -= tau
-        norms = np.sqrt(np.einsum("ijm,ijm->m", Y, Y))
+        q = remainder if q is None else kernels.quaternion_product(q, remainder)
+        R = kernels.quaternion_matrix(q)
+        Y = np.einsum("k,kem->em", w, part["Y"])
         h = part["h"]
-        if norms.max(initial=0.0) <= _SERIES_NORM:  # the common case: one series for all
-            v = self._series(Y, h, float(norms.max(initial=0.0)))
-        else:
-            # Strongly stretched faces (a pinched face in a key) would make every face pay
-            # for their halvings: they take the eigendecomposition, the rest the series.
-            v = np.empty_like(h)
-            low = norms <= _SERIES_NORM
-            # (a mask on the last axis leaves it strided: einsum is 15x slower on that)
-            v[..., low] = self._series(np.ascontiguousarray(Y[..., low]),
-                                       np.ascontiguousarray(h[..., low]),
-                                       float(norms[low].max(initial=0.0)))
-            high = ~low
-            Yh = np.moveaxis(Y[..., high], -1, 0).astype(np.float64)
-            v[..., high] = np.einsum("mij,kjm->kim", sym.exp(Yh), h[..., high])
-        v = v * np.exp(tau)
+        v = np.stack(kernels.sym_exp_apply(Y, (h[:, 0], h[:, 1], h[:, 2])), axis=1)
         return np.einsum("cjn,kjn->ckn", R, v)
-
-    def _series(self, Y, v, norm):
-        """``exp(Y) v`` for traceless Y (3, 3, m) of norm <= ``norm`` <= 1 and vectors
-        (2, 3, m): the Taylor series, cut where its terms fall below double rounding."""
-        term, total = v, v.copy()
-        for j in range(1, _taylor_terms(norm) + 1):
-            term = np.einsum("ijm,kjm->kim", Y, term)
-            term *= self.dtype(1.0 / j)
-            total += term
-        return total
 
     def rhs(self, w):
         """``G^T M T(w)``, (n, 3) float64."""
         return self._rhs(np.asarray(w, dtype=self.dtype))
-
-
-# Faces whose traceless log-stretch is larger than this (stretched more than e^1.22 = 3.4
-# times along one direction) take an eigendecomposition instead of the series.
-_SERIES_NORM = 1.0
-
-
-def _taylor_terms(norm):
-    """Terms after the first that make the exponential series of a matrix of norm <= 1 exact
-    to double rounding: the remainder after j terms is below ``norm^(j+1) / (j+1)!``."""
-    j, bound = 0, norm
-    while bound > 2.0 ** -56:  # a margin of e for |exp(Y) v| >= |v| / e
-        j += 1
-        bound *= norm / (j + 1)
-    return j
 
 
 # ------------------------------------------------------------------------ two-key morph

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from . import _checks, affine, gradient_field, mesh, polar, so3, solve
+from . import _checks, affine, gradient_field, kernels, mesh, polar, so3, solve
 
 BLENDS = ("logexp", "linear")
 ORDERS = (1, 2)
@@ -38,9 +38,6 @@ _SHARED_TOL = 1e-12
 # Stretch logs (and rotation vectors) smaller than this are exactly the identity for the blend.
 _ZERO_TOL = 1e-14
 
-# Symmetric 3x3 matrices as six rows (xx, yy, zz, xy, xz, yz); _SYM_INDEX[i][j] picks entry ij.
-_SYM_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-_SYM_INDEX = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 _DIAGONAL_ROWS = (0, 4, 8)  # entries 00, 11, 22 of a 3x3 matrix flattened row-major
 
 
@@ -464,7 +461,7 @@ def _logexp_maps(W, omega, Y):
             return (_identity_rows(m) * value[0]).reshape(3, 3, m)
         if kind == "fields":
             return (value[0] @ value[1]).reshape(3, 3, m)
-        return _sym_rows_to_full(value[0]).reshape(3, 3, m)
+        return kernels.sym_full(value[0])
 
     if rotation[0] == "fields":
         basis, fields = rotation[1:]
@@ -493,7 +490,7 @@ def _logexp_maps(W, omega, Y):
         return R
     if stretch[0] == "fields":
         s_basis, s_fields = stretch[1:]
-        S = (s_basis[[3 * i + j for i, j in _SYM_PAIRS]] @ s_fields)
+        S = (s_basis[[3 * i + j for i, j in kernels.SYM_PAIRS]] @ s_fields)
         return _times_symmetric(R, S)
     return _times_symmetric(R, stretch[1])
 
@@ -521,44 +518,7 @@ def _blended_rotations(W, omega):
         np.cos(theta, out=fields[2])
         np.subtract(1.0, fields[2], out=fields[2])
         return "fields", basis, fields
-    return "rows", _rodrigues(omega.T @ W)
-
-
-def _rodrigues(w):
-    """Rotation matrices (3, 3, m) of rotation vectors w (3, m), per component.
-
-    ``R = cos(t) I + (sin(t)/t) hat(w) + ((1 - cos t)/t^2) w w^T``. At t = 0 both quotients
-    are 0/tiny = 0 and R = I exactly; for small t the absolute error of 1 - cos t (one ulp)
-    times |w|^2 / t^2 = 1 stays at rounding level, so no series branch is needed.
-    """
-    x, y, z = w
-    m = w.shape[1]
-    t2 = x * x
-    t2 += y * y
-    t2 += z * z
-    t = np.sqrt(t2)
-    c = np.cos(t)
-    a = np.sin(t)
-    a /= np.maximum(t, 1e-300)
-    b = 1.0 - c
-    b /= np.maximum(t2, 1e-300)
-    R = np.empty((3, 3, m))
-    sym = np.empty(m)
-    skew = t  # t is no longer needed: reuse its buffer
-    for i, j, k, sign in ((0, 1, 2, 1.0), (0, 2, 1, -1.0), (1, 2, 0, 1.0)):
-        # R_ij = b w_i w_j - sign a w_k, R_ji = b w_i w_j + sign a w_k (hat(w)_ij = -sign w_k)
-        np.multiply(b, w[i], out=sym)
-        sym *= w[j]
-        np.multiply(a, w[k], out=skew)
-        if sign < 0:
-            skew *= -1.0
-        np.subtract(sym, skew, out=R[i, j])
-        np.add(sym, skew, out=R[j, i])
-    for i in range(3):
-        np.multiply(b, w[i], out=sym)
-        np.multiply(sym, w[i], out=R[i, i])
-        R[i, i] += c
-    return R
+    return "rows", kernels.rodrigues(*(omega.T @ W))
 
 
 def _blended_stretches(W, Y):
@@ -584,61 +544,8 @@ def _blended_stretches(W, Y):
     if np.abs(D - diag[:, :, None] * np.eye(3)).max() <= tol:
         basis = np.stack([np.outer(Q[:, i], Q[:, i]).ravel() for i in range(3)], axis=1)
         return "fields", basis, np.exp(diag.T @ W)
-    rows = np.array([Y[:, i, j] for i, j in _SYM_PAIRS]) @ W  # (6, m)
-    return "sym", _sym_exp_rows(rows)
-
-
-def _sym_exp_rows(rows, terms=18, radius=1.0):
-    """Exponentials of symmetric matrices given as rows (6, m) (xx, yy, zz, xy, xz, yz).
-
-    ``Y = s I + Z`` with ``s = tr Y / 3``; ``exp(Z) = e0 I + e1 Z + e2 Z^2`` by Cayley-Hamilton
-    (``Z^3 = p Z + q I``, ``p = tr(Z^2) / 2``, ``q = det Z`` for traceless Z), so the Taylor
-    series and the squarings run on three scalars per face instead of 3x3 products. Z is scaled
-    by 2^-k to Frobenius norm <= ``radius``, where 18 terms leave a remainder below 1e-17
-    (measured: relative error 1e-14 for |Y| ~ 5, where scipy's expm gives 1e-12).
-    """
-    xx, yy, zz, xy, xz, yz = rows
-    s = (xx + yy + zz) / 3.0
-    dx, dy, dz = xx - s, yy - s, zz - s
-    p = 0.5 * (dx * dx + dy * dy + dz * dz) + xy * xy + xz * xz + yz * yz
-    q = dx * (dy * dz - yz * yz) - xy * (xy * dz - yz * xz) + xz * (xy * yz - dy * xz)
-    largest = float(np.sqrt(2.0 * p.max(initial=0.0)))
-    k = max(0, int(np.ceil(np.log2(largest / radius)))) if largest > radius else 0
-    ps = p / 4.0 ** k
-    qs = q / 8.0 ** k
-    # Coefficients of Z^n / n! in the basis (I, Z, Z^2), and their running sums.
-    t0, t1, t2 = np.ones_like(p), np.zeros_like(p), np.zeros_like(p)
-    e0, e1, e2 = t0.copy(), t1.copy(), t2.copy()
-    for n in range(1, terms + 1):
-        t0, t1, t2 = t2 * qs / n, (t0 + t2 * ps) / n, t1 / n
-        e0 += t0
-        e1 += t1
-        e2 += t2
-    for _ in range(k):
-        # (e0 + e1 Z + e2 Z^2)^2 reduced with Z^3 = p Z + q I and Z^4 = p Z^2 + q Z; then the
-        # basis of the doubled matrix 2Z: e1 / 2, e2 / 4, p * 4, q * 8.
-        e12 = e1 * e2
-        e0, e1, e2 = (e0 * e0 + 2.0 * e12 * qs,
-                      (2.0 * e0 * e1 + 2.0 * e12 * ps + e2 * e2 * qs) / 2.0,
-                      (2.0 * e0 * e2 + e1 * e1 + e2 * e2 * ps) / 4.0)
-        ps = ps * 4.0
-        qs = qs * 8.0
-    Z = (dx, dy, dz, xy, xz, yz)
-    full = [[Z[_SYM_INDEX[i][j]] for j in range(3)] for i in range(3)]
-    scale = np.exp(s)
-    out = np.empty_like(rows)
-    for r, (i, j) in enumerate(_SYM_PAIRS):
-        square = full[i][0] * full[0][j] + full[i][1] * full[1][j] + full[i][2] * full[2][j]
-        entry = e1 * full[i][j] + e2 * square
-        if i == j:
-            entry += e0
-        out[r] = scale * entry
-    return out
-
-
-def _sym_rows_to_full(S):
-    """(6, m) symmetric rows -> (9, m) rows of full matrices."""
-    return S[[_SYM_INDEX[i][j] for i in range(3) for j in range(3)]]
+    rows = np.array([Y[:, i, j] for i, j in kernels.SYM_PAIRS]) @ W  # (6, m)
+    return "sym", kernels.sym_exp(rows)
 
 
 def _times_symmetric(R, S):
@@ -647,9 +554,9 @@ def _times_symmetric(R, S):
     tmp = np.empty(R.shape[-1])
     for i in range(3):
         for j in range(3):
-            np.multiply(R[i, 0], S[_SYM_INDEX[0][j]], out=out[i, j])
-            np.multiply(R[i, 1], S[_SYM_INDEX[1][j]], out=tmp)
+            np.multiply(R[i, 0], S[kernels.SYM_INDEX[0][j]], out=out[i, j])
+            np.multiply(R[i, 1], S[kernels.SYM_INDEX[1][j]], out=tmp)
             out[i, j] += tmp
-            np.multiply(R[i, 2], S[_SYM_INDEX[2][j]], out=tmp)
+            np.multiply(R[i, 2], S[kernels.SYM_INDEX[2][j]], out=tmp)
             out[i, j] += tmp
     return out

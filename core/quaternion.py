@@ -6,7 +6,7 @@ A unit quaternion ``(cos(theta/2), sin(theta/2) u)`` is the rotation by theta ab
 
 import numpy as np
 
-from . import _checks
+from . import _checks, kernels
 
 
 def _q(q, name="q"):
@@ -15,18 +15,9 @@ def _q(q, name="q"):
 
 def multiply(p, q):
     """Hamilton products ``p q``: (..., 4) x (..., 4) -> (..., 4), broadcasting."""
-    p, q = _q(p, "p"), _q(q, "q")
-    pw, px, py, pz = np.moveaxis(p, -1, 0)
-    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ],
-        -1,
-    )
+    p, q = np.broadcast_arrays(_q(p, "p"), _q(q, "q"))
+    return np.moveaxis(kernels.quaternion_product(np.moveaxis(p, -1, 0), np.moveaxis(q, -1, 0)),
+                       0, -1)
 
 
 def conjugate(q):
@@ -46,15 +37,8 @@ def normalize(q):
 
 def as_matrix(q):
     """Rotation matrices of quaternions (normalised first): (..., 4) -> (..., 3, 3)."""
-    w, x, y, z = np.moveaxis(normalize(q), -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
+    R = kernels.quaternion_matrix(np.moveaxis(normalize(q), -1, 0))
+    return np.moveaxis(R, (0, 1), (-2, -1))
 
 
 def from_matrix(R):

@@ -8,7 +8,7 @@ part vanishes and carries no direction.
 
 import numpy as np
 
-from . import _checks
+from . import _checks, kernels
 
 TWO_PI = 2.0 * np.pi
 
@@ -35,38 +35,12 @@ def vee(K):
 def exp(omega):
     """Rotation matrices of rotation vectors (Rodrigues): (..., 3) -> (..., 3, 3).
 
-    Written as ``cos(theta) I + sinc(theta) K + 0.5 sinc(theta/2)^2 omega omega^T``, which
-    equals ``I + sin(theta)/theta K + (1 - cos(theta))/theta^2 K^2`` (since
-    ``K^2 = omega omega^T - theta^2 I``), stays accurate as theta -> 0 and costs a few
-    elementwise products per entry: it runs per face per frame.
+    ``R = cos(theta) I + sin(theta)/theta K + (1 - cos(theta))/theta^2 omega omega^T``, with
+    both quotients exact to rounding as theta -> 0 (``kernels.rodrigues``).
     """
     w = _checks.batch(omega, (3,), "omega")
-    rows = exp_components(w[..., 0], w[..., 1], w[..., 2])
-    return np.stack([np.stack(row, -1) for row in rows], -2)
-
-
-def exp_components(x, y, z):
-    """Rodrigues on separate component arrays: returns the nine entries ``R[a][b]`` as
-    arrays shaped like ``x``. The structure-of-arrays form of ``exp`` for per-face loops
-    (contiguous arrays, no stacking); inputs are trusted (no checks)."""
-    theta = np.sqrt(x * x + y * y + z * z)
-    # sin(theta)/theta and (1 - cos theta)/theta^2 = 2 (sin(theta/2)/theta)^2 from two sines,
-    # exact at theta = 0 by the guarded division (cheaper than sinc on per-face arrays).
-    nonzero = theta > 0
-    inv = 1.0 / np.where(nonzero, theta, 1.0)
-    half = np.sin(0.5 * theta)
-    a = np.where(nonzero, np.sin(theta) * inv, 1.0)
-    hb = half * inv
-    b = np.where(nonzero, 2.0 * hb * hb, 0.5)
-    c = 1.0 - 2.0 * half * half
-    ax, ay, az = a * x, a * y, a * z
-    bx, by = b * x, b * y
-    bxy, bxz, byz = bx * y, bx * z, by * z
-    return (
-        (c + bx * x, bxy - az, bxz + ay),
-        (bxy + az, c + by * y, byz - ax),
-        (bxz - ay, byz + ax, c + b * z * z),
-    )
+    R = kernels.rodrigues(w[..., 0], w[..., 1], w[..., 2])
+    return np.moveaxis(R, (0, 1), (-2, -1))
 
 
 def _check_rotation(R, name="R", tol=1e-6):

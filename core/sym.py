@@ -1,12 +1,12 @@
 """Symmetric matrices: exp, log and powers of symmetric positive-definite (SPD) matrices.
 
-All three go through the eigendecomposition ``S = Q diag(lambda) Q^T`` (numpy's ``eigh``),
+``log`` and ``power`` go through the eigendecomposition ``S = Q diag(lambda) Q^T`` (numpy's ``eigh``),
 which for symmetric input is stable and gives orthonormal ``Q``.
 """
 
 import numpy as np
 
-from . import _checks
+from . import _checks, kernels
 
 
 def _symmetric(M, name):
@@ -23,8 +23,16 @@ def _apply(Q, values):
 
 
 def exp(Y):
-    """Exponential of symmetric matrices: (..., n, n) -> SPD (..., n, n)."""
-    lam, Q = np.linalg.eigh(_symmetric(Y, "Y"))
+    """Exponential of symmetric matrices: (..., n, n) -> SPD (..., n, n).
+
+    3 x 3 matrices take the closed form of ``kernels.sym_exp`` (no eigendecomposition);
+    other sizes the eigendecomposition.
+    """
+    Y = _symmetric(Y, "Y")
+    if Y.shape[-1] == 3:
+        entries = np.stack([Y[..., i, j] for i, j in kernels.SYM_PAIRS])
+        return np.moveaxis(kernels.sym_full(kernels.sym_exp(entries)), (0, 1), (-2, -1))
+    lam, Q = np.linalg.eigh(Y)
     return _apply(Q, np.exp(lam))
 
 

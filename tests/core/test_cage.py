@@ -411,24 +411,6 @@ def test_logexp_strengths_given_to_bind_are_the_defaults():
     _raises(r"rotation", cage.bind, POINTS, CAGE_V, CAGE_F, "logexp", rotation=-2.0)
 
 
-def test_logexp_fast_exponentials_match_core(rng):
-    omega = np.concatenate([
-        rng.normal(size=(200, 3)) * 2.0, rng.normal(size=(20, 3)) * 1e-9, np.zeros((1, 3)),
-        [[np.pi, 0, 0], [0, 0, -7.0], [1e-5, 0, 0]]])
-    np.testing.assert_allclose(cage._rotation_exp(omega), so3.exp(omega), rtol=0, atol=1e-14)
-    Q = random_orthogonal(rng, (300,), 3)
-    lam = rng.normal(size=(300, 3))
-    lam[:100, 1] = lam[:100, 0]  # a double eigenvalue
-    lam[100:200] = lam[100:200, :1]  # a triple one
-    lam[200:250] = lam[200:250, :1] + 1e-9 * rng.normal(size=(50, 3))  # nearly triple
-    Y = Q @ (lam[:, :, None] * np.swapaxes(Q, 1, 2))
-    Y = 0.5 * (Y + np.swapaxes(Y, 1, 2))
-    E = sym.exp(Y)
-    np.testing.assert_allclose(cage._symmetric_exp(Y), E, rtol=0, atol=1e-13 * np.abs(E).max())
-    np.testing.assert_array_equal(cage._symmetric_exp(np.zeros((2, 3, 3))), np.eye(3)[None]
-                                  .repeat(2, 0))
-
-
 # --------------------------------------------------------------------------------------------
 # On and near the cage; outside; inverted faces
 
