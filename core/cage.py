@@ -59,14 +59,13 @@ that depend on such faces are blended to their mean value position, and
 ``CageBinding.last_warnings`` says how many.
 """
 
-import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from scipy.sparse import csgraph, csr_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse import vstack as sp_vstack
 
-from . import _checks, cage_green, cage_mvc, kernels, mesh, polar, so3, sym
+from . import _checks, cage_green, cage_mvc, facegraph, kernels, mesh, polar, so3, sym
+from .threads import count as thread_count, map_chunks, pool as thread_pool
 
 METHODS = ("mvc", "green", "logexp")
 DEFAULT_CHUNK = 256
@@ -160,42 +159,6 @@ def _unit_frame(V):
     """Centre and scale that map the cage to a unit bounding-box diagonal."""
     lo, hi = V.min(axis=0), V.max(axis=0)
     return 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
-
-
-# --------------------------------------------------------------------------------------------
-# Chunked evaluation
-
-
-def _map_chunks(func, n, chunk_size, threads, progress):
-    """Call ``func(start, stop)`` over chunks of range(n), in threads (numpy releases the GIL
-    in its array loops); ``progress(fraction)`` after each chunk, from the calling thread."""
-    bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
-    if threads is None:
-        threads = min(2, os.cpu_count() or 1)
-    done = 0
-    if threads <= 1 or len(bounds) == 1:
-        for s, e in bounds:
-            func(s, e)
-            done += e - s
-            if progress is not None:
-                progress(done / n)
-        return
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        # Submit in waves so that at most 2 * threads chunks are in flight (bounded memory).
-        pending = []
-        for s, e in bounds:
-            pending.append((pool.submit(func, s, e), e - s))
-            if len(pending) >= 2 * threads:
-                future, size = pending.pop(0)
-                future.result()
-                done += size
-                if progress is not None:
-                    progress(done / n)
-        for future, size in pending:
-            future.result()
-            done += size
-            if progress is not None:
-                progress(done / n)
 
 
 def _smoothstep(t):
@@ -396,8 +359,7 @@ class CageBinding:
             work(W[0])
         else:
             # scipy's sparse product is single-threaded but releases the GIL.
-            with ThreadPoolExecutor(max_workers=len(W)) as pool:
-                list(pool.map(work, W))
+            list(thread_pool().map(work, W))
         return out
 
     def _strength(self, name, value):
@@ -449,7 +411,8 @@ class CageBinding:
         principal[usable] = so3.log(R[usable])
         prev = self._previous_logs
         omega = np.empty_like(principal)
-        for level, (idx, parent) in enumerate(self._tree_levels):
+        for level, idx in enumerate(self._forest.levels):
+            parent = self._forest.parent[idx]
             ref = prev[idx] if level == 0 else omega[parent] + prev[idx] - prev[parent]
             chosen = so3.nearest_branch(principal[idx], ref)
             omega[idx] = np.where(usable[idx, None], chosen, ref)
@@ -509,7 +472,7 @@ class CageBinding:
             _logexp_points(blended[:, s:e], center, self._rest_local[:, s:e], self._origin,
                            strength_rows, result[s:e])
 
-        _map_chunks(work, n, _POINT_BLOCK, 1, None)
+        map_chunks(work, n, _POINT_BLOCK, 1, None)
 
         if bad_row is not None:
             share = blended[bad_row] / blended[12]
@@ -602,7 +565,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             inside[s:e] = ins
             on_cage[s:e] = on
 
-        _map_chunks(work, n, chunk_size, threads, progress)
+        map_chunks(work, n, chunk_size, threads, progress)
         binding._vertex_weights = W
 
     elif method == "green":
@@ -623,7 +586,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             inside[s:e] = ins
             on_cage[s:e] = on.any(axis=0)
 
-        _map_chunks(work, n, chunk_size, threads, progress)
+        map_chunks(work, n, chunk_size, threads, progress)
         binding._green = G
 
     else:
@@ -637,7 +600,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             inside[s:e] = ins
             on_cage[s:e] = on
 
-        _map_chunks(work, n, chunk_size, threads, progress)
+        map_chunks(work, n, chunk_size, threads, progress)
         _store_face_weights(binding, [blocks[s] for s in sorted(blocks)], threads)
         binding._fallback_weights = WF
         _prepare_logexp(binding, geo, center, size)
@@ -659,7 +622,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
     return binding
 
 
-def _store_face_weights(binding, blocks, threads):
+def _store_face_weights(binding, blocks, workers):
     """Keep the log-exp weights as CSR row blocks (one per thread of the frame product) when
     sparse enough, else as one dense array. ``blocks``: the per-chunk CSR blocks in order."""
     n = sum(b.shape[0] for b in blocks)
@@ -667,10 +630,8 @@ def _store_face_weights(binding, blocks, threads):
     if sum(b.nnz for b in blocks) > _SPARSE_DENSITY * n * nf:
         binding._face_weights = np.concatenate([b.toarray() for b in blocks])
         return
-    if threads is None:
-        threads = min(2, os.cpu_count() or 1)
     groups, start, rows = [], 0, 0
-    target = -(-n // max(1, threads))
+    target = -(-n // max(1, thread_count() if workers is None else workers))
     current = []
     for b in blocks:
         current.append(b)
@@ -704,29 +665,6 @@ def _prepare_logexp(binding, geo, center, size):
                                 shares=False)
     binding._reference_weights = ref_w.T
     binding._previous_logs = np.zeros((len(F), 3))
-    binding._tree_levels = _face_tree(F, binding._rest_areas)
-
-
-def _face_tree(F, areas):
-    """Breadth-first levels of a spanning forest of the face adjacency: a list of
-    (faces, parents) per depth, roots (the largest face of each component) first."""
-    nf = len(F)
-    pairs = mesh.face_adjacency(F)
-    graph = csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(nf, nf))
-    count, labels = csgraph.connected_components(graph, directed=False)
-    depth = np.full(nf, -1)
-    parent = np.full(nf, -1)
-    for c in range(count):
-        members = np.flatnonzero(labels == c)
-        root = members[np.argmax(areas[members])]
-        order, pred = csgraph.breadth_first_order(graph, root, directed=False,
-                                                  return_predecessors=True)
-        depth[root] = 0
-        for f in order[1:]:
-            parent[f] = pred[f]
-            depth[f] = depth[pred[f]] + 1
-    levels = []
-    for k in range(depth.max() + 1):
-        idx = np.flatnonzero(depth == k)
-        levels.append((idx, parent[idx]))
-    return levels
+    # Breadth-first trees rooted at each component's largest face.
+    binding._forest = facegraph.spanning_forest(len(F), mesh.face_adjacency(F),
+                                                root_key=-binding._rest_areas)

@@ -4,6 +4,8 @@ Meshes are ``V (n, 3)`` float64 and ``F (m, 3)`` int64. Per-face arithmetic is v
 over faces; the heavy linear algebra is libigl's (cotangent Laplacian, gradient).
 """
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
@@ -131,27 +133,56 @@ def volume(V, F):
     return float(np.sum(np.einsum("ij,ij->i", p0, np.cross(p1, p2))) / 6.0)
 
 
-def face_distortion(V_rest, V, F):
-    """Rotation angle and stretch of each face's map from ``V_rest`` to ``V``.
+class FaceDistortion(NamedTuple):
+    """Per-face measures of the map from the rest face to the deformed face (``face_distortion``).
 
-    Returns ``angle (m,)`` in radians (of the polar rotation, in [0, pi]) and
-    ``stretch (m,)`` = ``|log S|_F``, the Frobenius norm of the stretch log: 0 for a rigid
-    face, about the relative change of length for small stretches. Faces degenerate in either
-    pose, or flipped in ``V``, get NaN.
+    angle : (m,) rotation angle in radians, in [0, pi] (the principal angle of the polar rotation)
+    stretch : (m,) Frobenius norm of ``log S``, S the polar stretch: 0 for a rigid motion,
+        ``sqrt(3) log 2`` for a uniform scale by 2; infinite for a face that is flipped or
+        flattened (no real logarithm)
+    log_scale : (m,) ``log(det A) / 3``, the log of the face's uniform scale factor
     """
-    from . import polar, so3, sym
 
-    V_rest, F = check(V_rest, F)
-    V = np.asarray(V, dtype=np.float64)
-    ok = ~(degenerate_faces(V_rest, F) | degenerate_faces(V, F))
-    angle = np.full(len(F), np.nan)
-    stretch = np.full(len(F), np.nan)
-    if np.any(ok):
-        A = affine_maps(V_rest, V, F[ok])
-        idx = np.flatnonzero(ok)
-        upright = _checks.det(A) > 0  # a flipped face has no stretch logarithm
-        idx, A = idx[upright], A[upright]
-        R, S = polar.decompose(A)
-        angle[idx] = np.linalg.norm(so3.log(R), axis=-1)
-        stretch[idx] = np.linalg.norm(sym.log(S), axis=(-2, -1))
-    return angle, stretch
+    angle: np.ndarray
+    stretch: np.ndarray
+    log_scale: np.ndarray
+
+
+def face_distortion(V_rest, V, F):
+    """Rotation and stretch of every face's map from the rest mesh to a deformed one.
+
+    Parameters
+    ----------
+    V_rest : (n, 3) rest positions; V : (n, 3) deformed positions; F : (m, 3) triangles
+
+    Returns
+    -------
+    FaceDistortion of (m,) arrays ``angle``, ``stretch`` and ``log_scale``, from the polar
+    decomposition of the fourth-vertex map ``A_f = E_deformed E_rest^-1`` (``affine_maps``).
+    One rule for degenerate faces: a face with zero area at rest has no map (NaN in all
+    three); a face flattened or turned inside out in ``V`` has a map but no stretch logarithm
+    (infinite stretch; log_scale ``-inf`` when flattened).
+    """
+    from . import polar, so3
+
+    V0, F = check(V_rest, F)
+    V = _checks.batch(V, (3,), "V")
+    if V.shape != V0.shape:
+        raise ValueError(f"V: expected shape {V0.shape} like the rest positions, got {V.shape}")
+    m = len(F)
+    angle = np.full(m, np.nan)
+    stretch = np.full(m, np.nan)
+    log_scale = np.full(m, np.nan)
+    keep = ~degenerate_faces(V0, F)
+    if keep.any():
+        A = affine_maps(V0, V, F[keep])
+        R, _ = polar.decompose(A)
+        angle[keep] = np.linalg.norm(so3.log(R), axis=-1)
+        sigma = np.linalg.svd(A, compute_uv=False)
+        det = _checks.det(A)
+        with np.errstate(divide="ignore"):
+            log_sigma = np.log(sigma)
+            log_scale[keep] = np.log(np.abs(det)) / 3.0
+        norm = np.sqrt(np.sum(log_sigma ** 2, axis=-1))
+        stretch[keep] = np.where(det > 0, norm, np.inf)
+    return FaceDistortion(angle, stretch, log_scale)

@@ -31,12 +31,11 @@ keys relative to the basis: each key's turn ``R_ak(w_k phi_fk)`` in key order, t
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse import csgraph
 
-from . import _checks, kernels, mesh, polar, so3, sym
+from . import _checks, facegraph, kernels, mesh, polar, so3, sym
 from .gradient_field import GradientField
 from .solve import DirichletSolver
+from .threads import count as thread_count, pool as thread_pool
 
 INTERPOLATIONS = ("logexp", "linear_stretch")
 TWO_PI = 2.0 * np.pi
@@ -47,16 +46,6 @@ _PARALLEL_FACES = 20000  # below this the thread hand-off costs more than it sav
 # the float32 in which Blender stores them. Each half's sparse sum runs in float32 too; the
 # halves are added and solved in float64.
 _FLOAT32_FACES = 20000
-_pool = None
-
-
-def _thread_pool():
-    global _pool
-    if _pool is None:
-        from concurrent.futures import ThreadPoolExecutor
-
-        _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="logexp-morph")
-    return _pool
 
 
 @dataclass
@@ -76,49 +65,13 @@ class PathConstraint:
 
 # ----------------------------------------------------------------- rotation consistency
 
-def _tree_depth(parent):
-    """Hops from every node to its root in a forest of parent pointers (-1 at roots), by
-    pointer jumping: each round adds the ancestor's hops and jumps to its ancestor, so the
-    loop runs log2(depth) vectorised rounds."""
-    hops = (parent >= 0).astype(np.int64)
-    ancestor = parent.copy()
-    live = np.flatnonzero(ancestor >= 0)
-    while live.size:
-        up = ancestor[live]
-        hops[live] += hops[up]  # both right-hand sides read the previous round
-        ancestor[live] = ancestor[up]
-        live = live[ancestor[live] >= 0]
-    return hops
-
-
-def _face_tree(R, adjacency, theta):
-    """Spanning trees of the face graph that follow the smallest rotation jumps.
-
-    Returns ``count, labels (m,), parent (m,) (-1 at roots), levels``: a list of face-index
-    arrays, each level's parents in earlier levels, so branches can be propagated level by
-    level with vectorised steps (the tree depth, not the face count, is the loop length).
-    """
-    m = len(R)
+def _rotation_jumps(R, adjacency):
+    """The angle of ``R_i^T R_j`` for each adjacent pair, from
+    ``|R_i - R_j|_F = 2 sqrt(2) sin(angle / 2)``: exact, and no matrix product or log per pair."""
     i, j = adjacency[:, 0], adjacency[:, 1]
-    # The angle of R_i^T R_j from |R_i - R_j|_F = 2 sqrt(2) sin(angle / 2): exact, and no
-    # matrix product or log per pair.
     diff = R[i] - R[j]
     gap = np.sqrt(np.einsum("pab,pab->p", diff, diff)) / (2.0 * np.sqrt(2.0))
-    jump = 2.0 * np.arcsin(np.minimum(gap, 1.0))
-    # Strictly positive weights: the tree then orders every parent before its child.
-    graph = sp.coo_matrix((jump + 1e-9, (i, j)), shape=(m, m)).tocsr()
-    count, labels = csgraph.connected_components(graph, directed=False)
-    # Root of each component: its least rotated face, the natural reference.
-    order = np.lexsort((theta, labels))
-    first = np.searchsorted(labels[order], np.arange(count))
-    roots = order[first]
-    _, pred, _ = csgraph.dijkstra(graph, directed=False, indices=roots,
-                                  return_predecessors=True, min_only=True)
-    depth = _tree_depth(pred)  # scipy marks roots with a negative predecessor
-    level_order = np.argsort(depth, kind="stable")
-    bounds = np.searchsorted(depth[level_order], np.arange(0, depth.max() + 2))
-    levels = [level_order[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]  # [0]: roots
-    return count, labels, pred, levels
+    return 2.0 * np.arcsin(np.minimum(gap, 1.0))
 
 
 def _dominant_axes(labels, count, weights, axis):
@@ -174,7 +127,10 @@ def consistent_twists(R, adjacency, areas, turns=0):
         return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
     omega = so3.log_trusted(R)
     theta = np.linalg.norm(omega, axis=-1)
-    count, labels, pred, levels = _face_tree(R, adjacency, theta)
+    # Trees that follow the smallest rotation jumps, rooted at each component's least
+    # rotated face (the natural reference).
+    count, labels, pred, levels = facegraph.spanning_forest(
+        m, adjacency, cost=_rotation_jumps(R, adjacency), root_key=theta)
     unit = omega / np.where(theta > 1e-12, theta, 1.0)[:, None]
     dominant = _dominant_axes(labels, count, areas * theta * theta, unit)
     axes = dominant[labels]
@@ -380,7 +336,7 @@ class _PartedKernel:
         """Store contiguous per-part copies of ``arrays`` (name -> (..., m) array)."""
         m = len(field.faces)
         self.n, self.dtype = field.n, dtype
-        count = 2 if m >= _PARALLEL_FACES else 1
+        count = 2 if m >= _PARALLEL_FACES and thread_count() > 1 else 1
         bounds = np.linspace(0, m, count + 1).astype(np.int64)
         self.parts = []
         for lo, hi in zip(bounds[:-1], bounds[1:]):
@@ -399,7 +355,7 @@ class _PartedKernel:
         if len(self.parts) == 1:
             columns, others = self._columns(value, self.parts[0]), None
         else:
-            job = _thread_pool().submit(self._columns, value, self.parts[1])
+            job = thread_pool().submit(self._columns, value, self.parts[1])
             columns = self._columns(value, self.parts[0])
             others = job.result()
         b = np.empty((self.n, 3))

@@ -21,8 +21,6 @@ parallel, rotate every face about the same axis; stretches that share eigenvecto
 uniform scales) are diagonal in one basis. Other combinations take the general per-face path.
 """
 
-from typing import NamedTuple
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -39,21 +37,6 @@ _SHARED_TOL = 1e-12
 _ZERO_TOL = 1e-14
 
 _DIAGONAL_ROWS = (0, 4, 8)  # entries 00, 11, 22 of a 3x3 matrix flattened row-major
-
-
-class FaceDistortion(NamedTuple):
-    """Per-face measures of the map from the rest face to the deformed face (``face_distortion``).
-
-    angle : (m,) rotation angle in radians, in [0, pi] (the principal angle of the polar rotation)
-    stretch : (m,) Frobenius norm of ``log S``, S the polar stretch: 0 for a rigid motion,
-        ``sqrt(3) log 2`` for a uniform scale by 2; infinite for a face that is flipped or
-        flattened (no real logarithm)
-    log_scale : (m,) ``log(det A) / 3``, the log of the face's uniform scale factor
-    """
-
-    angle: np.ndarray
-    stretch: np.ndarray
-    log_scale: np.ndarray
 
 
 def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", backend="auto"):
@@ -320,47 +303,8 @@ class PoissonPlan:
         return A, b, omega, maps
 
     def distortion(self, positions):
-        """``face_distortion(rest, faces, positions)`` for this plan's mesh."""
-        return face_distortion(self.rest, self.faces, positions)
-
-
-def face_distortion(rest_vertices, faces, vertices):
-    """Rotation and stretch of every face's map from the rest mesh to a deformed one.
-
-    Parameters
-    ----------
-    rest_vertices : (n, 3) rest positions
-    faces : (m, 3) triangles
-    vertices : (n, 3) deformed positions
-
-    Returns
-    -------
-    FaceDistortion of (m,) arrays ``angle``, ``stretch`` and ``log_scale``, from the polar
-    decomposition of the fourth-vertex map ``A_f = E_deformed E_rest^-1`` (mesh.affine_maps).
-    Faces with zero area at rest have no map: NaN in all three.
-    """
-    V0, F = mesh.check(rest_vertices, faces)
-    V = _checks.batch(vertices, (3,), "vertices")
-    if V.shape != V0.shape:
-        raise ValueError(f"vertices: expected shape {V0.shape} like the rest positions, "
-                         f"got {V.shape}")
-    m = len(F)
-    angle = np.full(m, np.nan)
-    stretch = np.full(m, np.nan)
-    log_scale = np.full(m, np.nan)
-    keep = ~mesh.degenerate_faces(V0, F)
-    if keep.any():
-        A = mesh.affine_maps(V0, V, F[keep])
-        R, _ = polar.decompose(A)
-        angle[keep] = np.linalg.norm(so3.log(R), axis=-1)
-        sigma = np.linalg.svd(A, compute_uv=False)
-        det = _checks.det(A)
-        with np.errstate(divide="ignore"):
-            log_sigma = np.log(sigma)
-            log_scale[keep] = np.log(np.abs(det)) / 3.0
-        norm = np.sqrt(np.sum(log_sigma ** 2, axis=-1))
-        stretch[keep] = np.where(det > 0, norm, np.inf)
-    return FaceDistortion(angle, stretch, log_scale)
+        """``mesh.face_distortion(rest, positions, faces)`` for this plan's mesh."""
+        return mesh.face_distortion(self.rest, positions, self.faces)
 
 
 # --------------------------------------------------------------------------------------------

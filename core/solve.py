@@ -84,11 +84,9 @@ class DirichletSolver:
         of the face maps (``bind`` of the 100k benchmark tube: median 2.21 -> 1.88 s,
         five binds each way, interleaved)."""
         if self._factor is None and self._pending is None and self.free.size:
-            from concurrent.futures import ThreadPoolExecutor
+            from .threads import pool
 
-            pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="logexp-factor")
-            self._pending = pool.submit(self._make_factor)
-            pool.shutdown(wait=False)
+            self._pending = pool().submit(self._make_factor)
 
     def wait(self):
         """Make sure the factorisation exists; raises ValueError if it failed."""

@@ -238,10 +238,11 @@ class LOGEXP_OT_morph_show_distortion(bpy.types.Operator):
             return common.cancel(self, err)
         mesh = obj.data
         rest = plan.source if hasattr(plan, "source") else plan.basis
-        _, stretch = mesh_core.face_distortion(rest, X, bridge.triangles(mesh))
+        stretch = mesh_core.face_distortion(rest, X, bridge.triangles(mesh)).stretch
         per_polygon = np.zeros(len(mesh.polygons))
         np.maximum.at(per_polygon, bridge.triangle_polygons(mesh),
-                      np.nan_to_num(stretch, nan=DISTORTION_FULL_SCALE))
+                      np.nan_to_num(stretch, nan=DISTORTION_FULL_SCALE,
+                                    posinf=DISTORTION_FULL_SCALE))
         level = np.clip(per_polygon / DISTORTION_FULL_SCALE, 0.0, 1.0)
         rgba = np.stack([level, 0.15 * np.ones_like(level), 1.0 - level,
                          np.ones_like(level)], axis=1)

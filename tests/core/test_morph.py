@@ -16,7 +16,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import morph_meshes as mm
-from core import mesh, morph
+from core import facegraph, mesh, morph
 from sampling import expect_value_error
 
 # ----------------------------------------------------------------------------- tolerances
@@ -889,7 +889,7 @@ def test_tree_depth_matches_walking_up_to_the_root(rng):
         while shuffled[u] >= 0:
             u = shuffled[u]
             walked[v] += 1
-    np.testing.assert_array_equal(morph._tree_depth(shuffled), walked)
+    np.testing.assert_array_equal(facegraph.tree_depth(shuffled), walked)
 
 
 def blend_case():

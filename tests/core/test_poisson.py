@@ -13,7 +13,7 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from core import gradient_field, poisson, solve
+from core import gradient_field, mesh, poisson, solve
 from sampling import hat
 
 # Handle and anchor vertices are Dirichlet values: exact up to rounding (the 1e-9).
@@ -602,24 +602,24 @@ def test_island_with_its_own_handle_moves_with_it(bar):
 def test_face_distortion_of_known_maps(rng):
     bar = make_bar(length=4.0, width=0.5, cells=2, slices=9)
     R = rotvec([0.2, -2.5, 0.9])
-    d = poisson.face_distortion(bar.V, bar.F, bar.V @ R.T + [1.0, 2.0, 3.0])
+    d = mesh.face_distortion(bar.V, bar.V @ R.T + [1.0, 2.0, 3.0], bar.F)
     np.testing.assert_allclose(d.angle, np.linalg.norm([0.2, -2.5, 0.9]), atol=1e-9)
     np.testing.assert_allclose(d.stretch, 0.0, atol=1e-9)
     np.testing.assert_allclose(d.log_scale, 0.0, atol=1e-12)
-    d = poisson.face_distortion(bar.V, bar.F, 2.0 * bar.V)
+    d = mesh.face_distortion(bar.V, 2.0 * bar.V, bar.F)
     np.testing.assert_allclose(d.stretch, np.sqrt(3.0) * np.log(2.0), atol=1e-12)
     np.testing.assert_allclose(d.log_scale, np.log(2.0), atol=1e-12)
     np.testing.assert_allclose(d.angle, 0.0, atol=1e-7)
     flat = bar.V.copy()
     flat[:, 2] = 0.0
-    d = poisson.face_distortion(bar.V, bar.F, flat)
+    d = mesh.face_distortion(bar.V, flat, bar.F)
     # Faces spanning z collapse onto lines: no logarithm, infinite stretch; faces at constant
     # z only translate.
     spans_z = np.ptp(bar.V[bar.F][:, :, 2], axis=1) > 0.0
     assert np.all(np.isinf(d.stretch[spans_z])) and np.all(d.log_scale[spans_z] == -np.inf)
     np.testing.assert_allclose(d.stretch[~spans_z], 0.0, atol=1e-9)
     with pytest.raises(ValueError, match="expected shape"):
-        poisson.face_distortion(bar.V, bar.F, bar.V[:-1])
+        mesh.face_distortion(bar.V, bar.V[:-1], bar.F)
 
 
 def test_same_topology(bar_plan, bar):
@@ -639,3 +639,17 @@ def test_evaluate_depends_only_on_its_transforms(bar):
     plan.evaluate(bend_transform(bar, 20.0)[None])
     np.testing.assert_array_equal(plan.evaluate(M[None]), first)
     assert np.abs(first - bar.V).max() > 0.1  # the bend moved the bar
+
+
+def test_face_distortion_rule_for_degenerate_faces():
+    # One rule for every tool: no map at rest -> NaN in all three; a face flattened onto a
+    # line -> infinite stretch and a log scale of -inf (a fourth-vertex map of a face with
+    # area is always proper, so flattening is how a face degenerates under a deformation).
+    V = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]])
+    F = np.array([[0, 1, 2], [0, 1, 3]])  # the second face has zero area at rest
+    flat = V * [1.0, 0.0, 1.0]
+    d = mesh.face_distortion(V, flat, F)
+    assert np.isinf(d.stretch[0]) and d.log_scale[0] == -np.inf
+    assert np.isnan(d.stretch[1]) and np.isnan(d.angle[1]) and np.isnan(d.log_scale[1])
+    rigid = mesh.face_distortion(V, V + 1.0, F)
+    assert rigid.stretch[0] < 1e-12 and np.isnan(rigid.stretch[1])

@@ -1,0 +1,64 @@
+"""The one thread policy of the core.
+
+numpy's array loops, scipy's sparse products and LAPACK's SVD release the GIL, so a second
+thread pays when it gets large, few array operations: half the faces of a frame, a chunk of
+cage points, a factorisation beside a bind's SVD. All of them share one pool whose size is
+decided here: ``LOGEXP_THREADS`` in the environment, else ``min(2, cores)`` (more threads
+measured no faster on the per-frame work, which is bound by memory).
+"""
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+_pool = None
+
+
+def count():
+    """Worker threads the tools may use (at least 1)."""
+    value = os.environ.get("LOGEXP_THREADS", "")
+    if value.strip().isdigit() and int(value) > 0:
+        return int(value)
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def pool():
+    """The shared executor (created on first use; its workers are daemon-like and idle)."""
+    global _pool
+    if _pool is None:
+        # One more worker than count(): a background factorisation may occupy one while a
+        # frame's halves run on the others.
+        _pool = ThreadPoolExecutor(max_workers=count() + 1, thread_name_prefix="logexp")
+    return _pool
+
+
+def map_chunks(func, n, chunk_size, threads=None, progress=None):
+    """Call ``func(start, stop)`` over chunks of ``range(n)`` on up to ``threads`` threads
+    (default ``count()``), at most ``2 * threads`` chunks in flight so memory stays bounded;
+    ``progress(fraction)`` after each chunk, from the calling thread."""
+    bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
+    threads = count() if threads is None else int(threads)
+    done = 0
+
+    def finished(size):
+        nonlocal done
+        done += size
+        if progress is not None:
+            progress(done / n)
+
+    if threads <= 1 or len(bounds) == 1:
+        for s, e in bounds:
+            func(s, e)
+            finished(e - s)
+        return
+    # Its own executor of exactly ``threads`` workers: a bind asks for that many.
+    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="logexp-chunks") as executor:
+        pending = []
+        for s, e in bounds:
+            pending.append((executor.submit(func, s, e), e - s))
+            if len(pending) >= 2 * threads:
+                future, size = pending.pop(0)
+                future.result()
+                finished(size)
+        for future, size in pending:
+            future.result()
+            finished(size)
