@@ -1,7 +1,7 @@
 """Cage deformation: a closed low-poly cage moves the points it encloses.
 
 ``bind(points, cage_vertices, cage_faces, method)`` computes per-point weights once;
-``CageBinding.evaluate(cage_vertices)`` then maps the rest points for every new cage pose.
+``plan.evaluate(cage_vertices)`` then maps the rest points for every new cage pose.
 
 Methods
 -------
@@ -56,7 +56,7 @@ and Green deformations are continuous through the whole cage.)
 A face whose deformed triangle collapses, or turns inside out (the point just behind it at
 rest, carried by mean value coordinates, is no longer behind it), has no usable map: points
 that depend on such faces are blended to their mean value position, and
-``CageBinding.last_warnings`` says how many.
+``CagePlan.last_warnings`` says how many.
 """
 
 
@@ -249,8 +249,11 @@ def _logexp_points(blended, center, x, origin, strengths, out):
 # Binding
 
 
-class CageBinding:
-    """Weights of points bound to a cage; ``evaluate`` maps them for new cage poses.
+class CagePlan:
+    """Points bound to a cage; ``evaluate(cage_vertices)`` maps them for a new cage pose.
+
+    The base of one plan class per method (``MeanValuePlan``, ``GreenPlan``, ``LogExpPlan``),
+    made by ``bind``.
 
     Attributes
     ----------
@@ -261,16 +264,18 @@ class CageBinding:
     warnings : list of str from bind; last_warnings : list of str from the last evaluate
     """
 
-    def __init__(self, method, points, cage_vertices, cage_faces, options):
-        self.method = method
+    method = None
+    strengths = ()  # names of the per-frame strengths the method takes
+
+    def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings):
         self.rest_points = points
         self.rest_cage = cage_vertices
         self.faces = cage_faces
-        self.warnings = []
+        self.outside = ~inside
+        self.on_cage = on_cage
+        self.warnings = list(warnings)
         self.last_warnings = []
-        self._options = options
 
-    # -- shapes and accessors ----------------------------------------------------------------
     @property
     def n_points(self):
         return len(self.rest_points)
@@ -283,31 +288,6 @@ class CageBinding:
     def n_cage_faces(self):
         return len(self.faces)
 
-    @property
-    def weights(self):
-        """Mean value coordinates (n, nv) (method "mvc"; a view of the stored weights)."""
-        return self._vertex_weights.T
-
-    @property
-    def phi(self):
-        """Green vertex coordinates (n, nv) (method "green")."""
-        return self._green[: self.n_cage_vertices].T
-
-    @property
-    def psi(self):
-        """Green face coordinates (n, nf) in world lengths (method "green")."""
-        return self._green[self.n_cage_vertices:].T
-
-    @property
-    def face_weights(self):
-        """Log-exp weights over cage faces as a dense (n, nf) array, rows summing to 1
-        (method "logexp"; stored sparse when most entries are 0)."""
-        W = self._face_weights
-        if isinstance(W, np.ndarray):
-            return W
-        return sp_vstack([block for _, block in W], format="csr").toarray()
-
-    # -- deformation -------------------------------------------------------------------------
     def _check_cage_pose(self, cage_vertices):
         V = np.asarray(cage_vertices, dtype=np.float64)
         if V.ndim != 2 or V.shape[1] != 3:
@@ -329,21 +309,107 @@ class CageBinding:
         """
         V = self._check_cage_pose(cage_vertices)
         self.last_warnings = []
-        if self.method == "logexp":
-            return self._deform_logexp(V, strengths)
-        if strengths:
+        if strengths and not self.strengths:
             raise ValueError(
                 f"strengths {sorted(strengths)} apply to method 'logexp' only; this binding "
                 f"uses '{self.method}'"
             )
-        if self.method == "mvc":
-            return np.ascontiguousarray((V.T @ self._vertex_weights).T)
+        return self._evaluate(V, strengths)
+
+    def reset_tracking(self):
+        """Forget what earlier ``evaluate`` calls tracked (the log-exp rotation branches): the
+        next call starts from the rest cage, as after Bind. Call it before replaying a frame
+        range from its start, so the result does not depend on what was deformed before."""
+
+
+class MeanValuePlan(CagePlan):
+    """Mean value coordinates: a frame is one product ``W^T V'``."""
+
+    method = "mvc"
+
+    def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
+                 vertex_weights):
+        super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
+        self._vertex_weights = vertex_weights  # (nv, n)
+
+    @property
+    def weights(self):
+        """Mean value coordinates (n, nv) (a view of the stored weights)."""
+        return self._vertex_weights.T
+
+    def _evaluate(self, V, strengths):
+        return np.ascontiguousarray((V.T @ self._vertex_weights).T)
+
+
+class GreenPlan(CagePlan):
+    """Green coordinates: vertex and face coordinates over the cage and its scaled normals."""
+
+    method = "green"
+
+    def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
+                 coordinates):
+        super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
+        self._green = coordinates  # (nv + nf, n)
+
+    @property
+    def phi(self):
+        """Green vertex coordinates (n, nv)."""
+        return self._green[: self.n_cage_vertices].T
+
+    @property
+    def psi(self):
+        """Green face coordinates (n, nf) in world lengths."""
+        return self._green[self.n_cage_vertices:].T
+
+    def _evaluate(self, V, strengths):
         normals = mesh.face_normals(V, self.faces)
         s = cage_green.stretch_factors(self.rest_cage, V, self.faces)
         Q = np.concatenate([V, normals * s[:, None]])
         return np.ascontiguousarray((Q.T @ self._green).T)
 
-    # -- log-exp -----------------------------------------------------------------------------
+
+class LogExpPlan(CagePlan):
+    """Log-exp blending of the cage faces' maps (see the module docstring)."""
+
+    method = "logexp"
+    strengths = ("rotation", "scale", "stretch")
+
+    def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
+                 face_weights, fallback_weights, reference_weights, defaults):
+        """face_weights: CSR row blocks or a dense (n, nf) array (``_store_face_weights``);
+        fallback_weights: (n, nv) mean value weights for points near unusable faces;
+        reference_weights: (nf, nv) mean value weights of a point just behind each face;
+        defaults: strengths given to ``bind``."""
+        super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
+        V, F = cage_vertices, cage_faces
+        self._face_weights = face_weights
+        self._fallback_weights = fallback_weights
+        self._reference_weights = reference_weights
+        self._defaults = dict(defaults)
+        self._rest_frames_inv = _checks.inv(mesh.frames(V, F))
+        self._rest_areas = mesh.face_areas(V, F)
+        self._rest_centroids = V[F].mean(axis=1)
+        self._origin = self._rest_areas @ self._rest_centroids / self._rest_areas.sum()
+        self._rest_local = np.ascontiguousarray((points - self._origin).T)
+        self._previous_logs = np.zeros((len(F), 3))
+        # Breadth-first trees rooted at each component's largest face.
+        self._forest = facegraph.spanning_forest(len(F), mesh.face_adjacency(F),
+                                                 root_key=-self._rest_areas)
+        for name in self.strengths:
+            self._strength(name, None)  # refuse bad defaults now, not at the first frame
+
+    @property
+    def face_weights(self):
+        """Log-exp weights over cage faces as a dense (n, nf) array, rows summing to 1
+        (stored sparse when most entries are 0)."""
+        W = self._face_weights
+        if isinstance(W, np.ndarray):
+            return W
+        return sp_vstack([block for _, block in W], format="csr").toarray()
+
+    def reset_tracking(self):
+        self._previous_logs = np.zeros_like(self._previous_logs)
+
     def _blend(self, M):
         """``(W @ M)^T`` (k, n) for the log-exp face weights W (dense, or CSR row blocks)."""
         W = self._face_weights
@@ -364,7 +430,7 @@ class CageBinding:
 
     def _strength(self, name, value):
         if value is None:
-            value = self._options.get(name, 1.0)
+            value = self._defaults.get(name, 1.0)
         arr = np.asarray(value, dtype=np.float64)
         if arr.ndim == 0:
             if not np.isfinite(arr) or arr < 0:
@@ -380,13 +446,6 @@ class CageBinding:
         if len(arr) == self.n_cage_vertices:
             arr = arr[self.faces].mean(axis=1)
         return 1.0, arr
-
-    def reset_tracking(self):
-        """Forget the rotation branches of earlier ``evaluate`` calls: the next call starts from
-        the rest cage, as after Bind. Call it before replaying a frame range from its start, so
-        the result does not depend on what was deformed before."""
-        if hasattr(self, "_previous_logs"):
-            self._previous_logs = np.zeros_like(self._previous_logs)
 
     def _face_maps(self, V):
         """Linear parts (nf, 3, 3), translations about o (nf, 3) and the usable-face mask."""
@@ -418,7 +477,7 @@ class CageBinding:
             omega[idx] = np.where(usable[idx, None], chosen, ref)
         return omega
 
-    def _deform_logexp(self, V, strengths):
+    def _evaluate(self, V, strengths):
         unknown = set(strengths) - {"rotation", "scale", "stretch"}
         if unknown:
             raise ValueError(
@@ -514,7 +573,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
 
     Returns
     -------
-    CageBinding
+    CagePlan: a MeanValuePlan, GreenPlan or LogExpPlan
 
     Raises ValueError for bad shapes, an open, non-manifold or inconsistently oriented cage,
     zero-area cage faces, unknown options, and a cage that encloses none of the points.
@@ -551,8 +610,6 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
     Xu = (X - center) / size
     n, nv, nf = len(X), len(V), len(F)
 
-    binding = CageBinding(method, X.copy(), V.copy(), F, dict(options))
-    binding.warnings.extend(notes)
     inside = np.zeros(n, dtype=bool)
     on_cage = np.zeros(n, dtype=bool)
 
@@ -566,7 +623,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             on_cage[s:e] = on
 
         map_chunks(work, n, chunk_size, threads, progress)
-        binding._vertex_weights = W
+        weights = {"vertex_weights": W}
 
     elif method == "green":
         G = np.empty((nv + nf, n))
@@ -587,7 +644,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             on_cage[s:e] = on.any(axis=0)
 
         map_chunks(work, n, chunk_size, threads, progress)
-        binding._green = G
+        weights = {"coordinates": G}
 
     else:
         blocks = {}
@@ -601,14 +658,12 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             on_cage[s:e] = on
 
         map_chunks(work, n, chunk_size, threads, progress)
-        _store_face_weights(binding, [blocks[s] for s in sorted(blocks)], threads)
-        binding._fallback_weights = WF
-        _prepare_logexp(binding, geo, center, size)
-        for name in ("rotation", "scale", "stretch"):
-            binding._strength(name, None)  # refuse bad defaults now, not at the first frame
+        weights = {
+            "face_weights": _stored_face_weights([blocks[s] for s in sorted(blocks)], threads),
+            "fallback_weights": WF,
+            "reference_weights": _reference_weights(geo, V, F, center, size),
+            "defaults": {k: v for k, v in options.items() if k in LogExpPlan.strengths}}
 
-    binding.outside = ~inside
-    binding.on_cage = on_cage
     n_out = int(np.count_nonzero(~inside))
     if n_out == n:
         raise ValueError(
@@ -616,20 +671,19 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             "mesh and bind again"
         )
     if n_out:
-        binding.warnings.append(
+        notes.append(
             f"{n_out} of {n} point(s) lie outside the cage; they follow it by extrapolation"
         )
-    return binding
+    return _PLANS[method](X.copy(), V.copy(), F, inside, on_cage, notes, **weights)
 
 
-def _store_face_weights(binding, blocks, workers):
-    """Keep the log-exp weights as CSR row blocks (one per thread of the frame product) when
+def _stored_face_weights(blocks, workers):
+    """The log-exp weights as CSR row blocks (one per thread of the frame product) when
     sparse enough, else as one dense array. ``blocks``: the per-chunk CSR blocks in order."""
     n = sum(b.shape[0] for b in blocks)
     nf = blocks[0].shape[1]
     if sum(b.nnz for b in blocks) > _SPARSE_DENSITY * n * nf:
-        binding._face_weights = np.concatenate([b.toarray() for b in blocks])
-        return
+        return np.concatenate([b.toarray() for b in blocks])
     groups, start, rows = [], 0, 0
     target = -(-n // max(1, thread_count() if workers is None else workers))
     current = []
@@ -647,24 +701,17 @@ def _store_face_weights(binding, blocks, workers):
         block.indices = block.indices.astype(np.int32, copy=False)
         block.indptr = block.indptr.astype(np.int32, copy=False)
         parts.append((first, block))
-    binding._face_weights = parts
+    return parts
 
 
-def _prepare_logexp(binding, geo, center, size):
-    """Rest frames, reference points for the inversion test and the face tree."""
-    V, F = binding.rest_cage, binding.faces
-    binding._rest_frames_inv = _checks.inv(mesh.frames(V, F))
-    binding._rest_areas = mesh.face_areas(V, F)
-    binding._rest_centroids = V[F].mean(axis=1)
-    binding._origin = binding._rest_areas @ binding._rest_centroids / binding._rest_areas.sum()
-    binding._rest_local = np.ascontiguousarray((binding.rest_points - binding._origin).T)
-    normals = mesh.face_normals(V, F)
-    depth = _REFERENCE_DEPTH * np.sqrt(2.0 * binding._rest_areas)
-    reference = binding._rest_centroids - depth[:, None] * normals
+def _reference_weights(geo, V, F, center, size):
+    """Mean value weights (nf, nv) of a point just behind each face, for the inversion test."""
+    areas = mesh.face_areas(V, F)
+    depth = _REFERENCE_DEPTH * np.sqrt(2.0 * areas)
+    reference = V[F].mean(axis=1) - depth[:, None] * mesh.face_normals(V, F)
     ref_w, _, _, _ = _mvc_chunk(geo, (reference - center) / size, vertices=True,
                                 shares=False)
-    binding._reference_weights = ref_w.T
-    binding._previous_logs = np.zeros((len(F), 3))
-    # Breadth-first trees rooted at each component's largest face.
-    binding._forest = facegraph.spanning_forest(len(F), mesh.face_adjacency(F),
-                                                root_key=-binding._rest_areas)
+    return ref_w.T
+
+
+_PLANS = {"mvc": MeanValuePlan, "green": GreenPlan, "logexp": LogExpPlan}
