@@ -1,27 +1,21 @@
-"""Blender operators: thin wrappers that convert data through ``bridge`` and call ``core``."""
+"""Blender operators: thin classes that read and write Blender data through ``bridge`` and
+compute through ``core``; ``live`` drives the bound tools on frame changes."""
 
 import bpy
 
 from . import cage, cage_live, edit, edit_live, inbetween, live, morph, morph_live
 
-_modules = (inbetween, morph, edit, cage)
+classes = inbetween.classes + morph.classes + edit.classes + cage.classes
+runtimes = (morph_live.runtime, edit_live.runtime, cage_live.runtime)
 
 
 def register():
-    for module in _modules:
-        for cls in module.classes:
-            bpy.utils.register_class(cls)
-    live.register()
-    morph_live.register()
-    edit_live.register()
-    cage_live.register()
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    live.register(runtimes)
 
 
 def unregister():
-    cage_live.unregister()
-    edit_live.unregister()
-    morph_live.unregister()
     live.unregister()
-    for module in reversed(_modules):
-        for cls in reversed(module.classes):
-            bpy.utils.unregister_class(cls)
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -5,6 +5,7 @@ returns 0 on success, so scripts and tests can call it with an argv list.
 """
 
 import argparse
+import os
 import sys
 
 import bpy
@@ -88,28 +89,19 @@ def _fail(message):
 
 
 def _run_inbetween(args):
-    obj = bpy.data.objects.get(args.object)
+    obj = bridge.object_named(args.object)
     if obj is None:
         return _fail(f"no object named {args.object!r} in {bpy.data.filepath or 'the file'}")
     view_layer = bpy.context.view_layer
     if obj.name not in view_layer.objects:
         return _fail(f"object {args.object!r} is not in the view layer")
-    for other in view_layer.objects:
-        other.select_set(False)
-    obj.select_set(True)
-    view_layer.objects.active = obj
-    override = {"selected_objects": [obj], "active_object": obj, "object": obj}
     if args.bone:
         if obj.type != "ARMATURE":
             return _fail(f"--bone needs an armature, {args.object!r} is a {obj.type.lower()}")
         missing = [b for b in args.bone if b not in obj.pose.bones]
         if missing:
             return _fail(f"armature {args.object!r} has no bone {missing[0]!r}")
-        with bpy.context.temp_override(**override):
-            bpy.ops.object.mode_set(mode="POSE")
-        for pb in obj.pose.bones:
-            bridge.select_pose_bone(pb, pb.name in args.bone)
-        override["selected_pose_bones"] = [obj.pose.bones[b] for b in args.bone]
+    override = bridge.select_only(view_layer, obj, args.bone)
     with bpy.context.temp_override(**override):
         if args.bone and bpy.context.mode != "POSE":
             return _fail("could not enter Pose Mode")
@@ -135,14 +127,20 @@ def _call(op, override, **kwargs):
         return op(**kwargs)
 
 
-def _run_morph(args):
-    import os
-
-    obj = bpy.data.objects.get(args.object)
+def _mesh_object(name):
+    """The mesh object ``name``, or the error message saying why not."""
+    obj = bridge.object_named(name)
     if obj is None:
-        return _fail(f"no object named {args.object!r}")
+        return None, f"no object named {name!r}"
     if obj.type != "MESH":
-        return _fail(f"{args.object!r} is a {obj.type.lower()}, not a mesh")
+        return None, f"{name!r} is a {obj.type.lower()}, not a mesh"
+    return obj, ""
+
+
+def _run_morph(args):
+    obj, error = _mesh_object(args.object)
+    if obj is None:
+        return _fail(error)
     s = obj.logexp_morph
     if args.blend:
         if args.source or args.target:
@@ -167,44 +165,25 @@ def _run_morph(args):
         s.source_key, s.target_key = args.source, args.target
         s.interpolation = args.interpolation.upper().replace("-", "_")
         s.turns = args.turns
-    view_layer = bpy.context.view_layer
-    if obj.name in view_layer.objects:
-        view_layer.objects.active = obj
-    override = {"active_object": obj, "object": obj, "selected_objects": [obj]}
-    scene = bpy.context.scene
-    try:
-        _call(bpy.ops.logexp.morph_bind, override)
-        if args.frames:
-            s.frame_start, s.frame_end = args.frames
-            scene.frame_start, scene.frame_end = args.frames
-            if s.mode == "TWO_KEY" and not _animated(obj, "logexp_morph.factor"):
-                s.factor = 0.0
-                obj.keyframe_insert("logexp_morph.factor", frame=args.frames[0])
-                s.factor = 1.0
-                obj.keyframe_insert("logexp_morph.factor", frame=args.frames[1])
-        output = os.path.abspath(args.output)
-        bpy.ops.wm.save_as_mainfile(filepath=output)
-        if args.bake == "pointcache":
-            if not args.frames:
-                return _fail("--bake pointcache needs --frames START:END")
-            s.cache_path = args.cache or ""
-            _call(bpy.ops.logexp.morph_bake, override, target="POINTCACHE")
-        elif args.bake == "inbetweens":
-            s.inbetweens = args.inbetweens
-            _call(bpy.ops.logexp.morph_bake, override, target="INBETWEENS")
-    except RuntimeError as err:
-        return _fail(str(err).removeprefix("Error: ").strip())
-    bpy.ops.wm.save_mainfile()
-    print(f"logexp: wrote {output}")
-    return 0
+    if args.bake == "inbetweens":
+        s.inbetweens = args.inbetweens
+
+    def key_factor():
+        """An unkeyed factor is keyed 0 -> 1 over the frame range."""
+        bridge.set_frame_range(bpy.context.scene, *args.frames)
+        if s.mode == "TWO_KEY" and not bridge.is_animated(obj, "logexp_morph.factor"):
+            bridge.key_property(obj, "logexp_morph.factor", args.frames[0], 0.0)
+            bridge.key_property(obj, "logexp_morph.factor", args.frames[1], 1.0)
+
+    return _bind_and_bake(args, obj, s, bpy.ops.logexp.morph_bind, bpy.ops.logexp.morph_bake,
+                          bake_options={"target": args.bake.upper()}, at_start=False,
+                          after_bind=key_factor if args.frames else None)
 
 
 def _run_edit(args):
-    obj = bpy.data.objects.get(args.object)
+    obj, error = _mesh_object(args.object)
     if obj is None:
-        return _fail(f"no object named {args.object!r}")
-    if obj.type != "MESH":
-        return _fail(f"{args.object!r} is a {obj.type.lower()}, not a mesh")
+        return _fail(error)
     if not args.handle:
         return _fail("give at least one --handle GROUP:CONTROL")
     s = obj.logexp_edit
@@ -216,7 +195,7 @@ def _run_edit(args):
         group, sep, control = spec.partition(":")
         if not sep or not group or not control:
             return _fail(f"--handle {spec!r}: expected GROUP:CONTROL")
-        ctrl = bpy.data.objects.get(control)
+        ctrl = bridge.object_named(control)
         if ctrl is None:
             return _fail(f"--handle {spec!r}: no object named {control!r}")
         item = s.handles.add()
@@ -225,14 +204,15 @@ def _run_edit(args):
 
 
 def _run_cage(args):
-    obj = bpy.data.objects.get(args.object)
+    obj = bridge.object_named(args.object)
     if obj is None:
         return _fail(f"no object named {args.object!r}")
-    cage = bpy.data.objects.get(args.cage)
+    cage = bridge.object_named(args.cage)
     if cage is None:
         return _fail(f"no cage object named {args.cage!r}")
-    if obj.type != "MESH":
-        return _fail(f"{args.object!r} is a {obj.type.lower()}, not a mesh")
+    obj, error = _mesh_object(args.object)
+    if obj is None:
+        return _fail(error)
     s = obj.logexp_cage
     s.cage = cage if cage.type == "MESH" and cage != obj else None
     if s.cage is None:
@@ -241,42 +221,37 @@ def _run_cage(args):
     return _bind_and_bake(args, obj, s, bpy.ops.logexp.cage_bind, bpy.ops.logexp.cage_bake)
 
 
-def _bind_and_bake(args, obj, settings, bind_op, bake_op):
-    """Bind as the shot starts (controls and cages where frame START has them), save the
-    output, bake its point cache next to it, save again."""
-    import os
-
-    view_layer = bpy.context.view_layer
-    if obj.name in view_layer.objects:
-        view_layer.objects.active = obj
-    override = {"active_object": obj, "object": obj, "selected_objects": [obj]}
+def _bind_and_bake(args, obj, settings, bind_op, bake_op, bake_options=None, at_start=True,
+                   after_bind=None):
+    """Bind (``at_start``: as the shot starts, controls and cages where frame START has
+    them), run ``after_bind``, save the output, bake (its point cache next to it, with
+    ``bake_options`` for the bake operator), save again."""
+    override = bridge.make_active(bpy.context.view_layer, obj)
     scene = bpy.context.scene
-    current = scene.frame_current
     try:
-        scene.frame_set(args.frames[0])
-        _call(bind_op, override)
-        scene.frame_set(current)
-        settings.frame_start, settings.frame_end = args.frames
+        if at_start:
+            with bridge.kept_frame(scene):
+                bridge.set_frame(scene, args.frames[0])
+                _call(bind_op, override)
+        else:
+            _call(bind_op, override)
+        if args.frames:
+            settings.frame_start, settings.frame_end = args.frames
+        if after_bind is not None:
+            after_bind()
         output = os.path.abspath(args.output)
         bpy.ops.wm.save_as_mainfile(filepath=output)
         if args.bake == "pointcache":
+            if not args.frames:
+                return _fail("--bake pointcache needs --frames START:END")
             settings.cache_path = args.cache or ""
-            _call(bake_op, override)
+        if args.bake != "none":
+            _call(bake_op, override, **(bake_options or {}))
     except RuntimeError as err:
         return _fail(str(err).removeprefix("Error: ").strip())
     bpy.ops.wm.save_mainfile()
     print(f"logexp: wrote {output}")
     return 0
-
-
-def _animated(obj, data_path):
-    ad = obj.animation_data
-    if ad is None or ad.action is None:
-        return False
-    from bpy_extras import anim_utils
-
-    bag = anim_utils.action_get_channelbag_for_slot(ad.action, ad.action_slot)
-    return bag is not None and any(fc.data_path == data_path for fc in bag.fcurves)
 
 
 def main(argv):

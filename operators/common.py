@@ -1,7 +1,14 @@
-"""What the tools' operators share: polls, error reports, and the operators that differ only
-in which tool they act on (Unbind, Apply as Shape Key, Bake Point Cache, list add/remove)."""
+"""What the tools' operators share: polls, error reports, and the steps of the operators that
+differ only in which tool they act on (Bind, Unbind, Apply as Shape Key, Bake Point Cache,
+list add/remove). Each is a mixin; every operator is a class of its tool's module that names
+its ``runtime`` (or list) in class attributes, e.g.::
 
-import bpy
+    class LOGEXP_OT_edit_unbind(common.Unbind, bpy.types.Operator):
+        \"\"\"Remove the live edit ...\"\"\"
+        bl_idname = "logexp.edit_unbind"
+        bl_label = "Unbind Edit"
+        runtime = edit_live.runtime
+"""
 
 from . import bridge, live
 
@@ -18,122 +25,158 @@ def active_mesh(cls, context):
     return obj
 
 
-def bound_mesh(cls, context, runtime):
-    """``active_mesh`` that the tool has bound, or None with a poll message."""
-    obj = active_mesh(cls, context)
-    if obj is not None and not runtime.settings(obj).bound:
-        cls.poll_message_set(f"Bind the {runtime.tool} first")
-        return None
-    return obj
-
-
 def cancel(op, err):
     """Report an error the user can fix; the operator changes nothing."""
     op.report({"ERROR"}, str(err))
     return {"CANCELLED"}
 
 
-def unbind_operator(idname, label, doc, runtime, unbind=None):
-    unbind = unbind or runtime.unbind
+class Undoable:
+    """Every LogExp operator registers for redo and undo."""
+
+    bl_options = {"REGISTER", "UNDO"}
+
+
+class OnActiveMesh(Undoable):
+    """Runs on the active mesh object, outside Edit Mode."""
+
+    @classmethod
+    def poll(cls, context):
+        return active_mesh(cls, context) is not None
+
+
+class OnBoundMesh(Undoable):
+    """Runs on the active mesh once ``runtime`` (a ``live.Runtime``) has bound it."""
+
+    runtime = None
+
+    @classmethod
+    def poll(cls, context):
+        obj = active_mesh(cls, context)
+        if obj is not None and not cls.runtime.settings(obj).bound:
+            cls.poll_message_set(f"Bind the {cls.runtime.tool} first")
+            return False
+        return obj is not None
+
+
+class Bind(OnActiveMesh):
+    """Bind the active mesh with ``runtime`` (again, when it is bound) and show the result."""
+
+    runtime = None
+
+    def build(self, context, obj):
+        """The plan the object's settings describe (ValueError on bad input)."""
+        return self.runtime.build_plan(obj)
+
+    def bound_message(self, obj):
+        return f'Bound "{obj.name}"'
 
     def execute(self, context):
         obj = context.active_object
-        if obj.library is not None or obj.data.library is not None:
+        runtime = self.runtime
+        try:
+            runtime.check_object(obj)
+            if runtime.settings(obj).bound:
+                runtime.unbind(obj)
+            runtime.forget(obj)
+            plan = self.build(context, obj)
+        except ValueError as err:
+            return cancel(self, err)
+        runtime.bind(context, obj, plan)
+        notes = "; ".join(getattr(plan, "warnings", []))
+        self.report({"WARNING"} if notes else {"INFO"},
+                    self.bound_message(obj) + (f" ({notes})" if notes else ""))
+        return {"FINISHED"}
+
+
+class Unbind(OnBoundMesh):
+    """Remove the tool's live result; the mesh returns to what it was before Bind."""
+
+    def execute(self, context):
+        obj = context.active_object
+        if bridge.is_linked(obj):
             return cancel(self, ValueError(f'"{obj.name}" is linked from a library'))
-        unbind(obj)
+        self.runtime.unbind(obj)
         self.report({"INFO"}, f'Unbound "{obj.name}"')
         return {"FINISHED"}
 
-    return _operator(idname, label, doc, execute,
-                     lambda cls, context: bound_mesh(cls, context, runtime) is not None)
 
-
-def apply_operator(idname, label, doc, runtime, evaluate, applied_name):
-    """Keep the current result as an ordinary shape key, then unbind."""
+class ApplyAsShapeKey(OnBoundMesh):
+    """Keep the current result as an ordinary shape key (named by the runtime's
+    ``applied_name``), then unbind."""
 
     def execute(self, context):
         obj = context.active_object
         try:
-            X = evaluate(obj)
+            X = self.runtime.evaluate(obj)
         except ValueError as err:
             return cancel(self, err)
-        s = runtime.settings(obj)
-        s.created_basis = False  # the basis now carries a real key: keep it
-        runtime.unbind(obj)
-        block = obj.shape_key_add(name=applied_name, from_mix=False)
-        block.relative_key = obj.data.shape_keys.reference_key
-        bridge.set_shape_key_positions(block, X)
-        block.value = 1.0
-        self.report({"INFO"}, f'Applied as shape key "{block.name}"')
+        self.runtime.settings(obj).created_basis = False  # the basis now carries a real key
+        self.runtime.unbind(obj)
+        name = bridge.add_shape_key(obj, self.runtime.applied_name, X, value=1.0)
+        self.report({"INFO"}, f'Applied as shape key "{name}"')
         return {"FINISHED"}
 
-    return _operator(idname, label, doc, execute,
-                     lambda cls, context: bound_mesh(cls, context, runtime) is not None)
 
+class BakePointCache(OnBoundMesh):
+    """Bake the frame range to a point cache played by a Mesh Cache modifier, then unbind.
 
-def bake_operator(idname, label, doc, runtime, get_plan, evaluate, restart=None):
-    """Bake the frame range to a point cache with a Mesh Cache modifier, then unbind.
+    The runtime's ``restart`` drops state carried from earlier frames (rotation tracking) so
+    the bake is the same whatever frame the user was on."""
 
-    ``restart(obj, plan)``, if given, drops state carried from earlier frames (rotation
-    tracking) so the bake is the same whatever frame the user was on."""
+    def bake_point_cache(self, context, obj):
+        """Bake and unbind; returns the message to report (ValueError, OSError on failure)."""
+        runtime = self.runtime
+        s = runtime.settings(obj)
+        runtime.check_object(obj)
+        plan = runtime.get_plan(obj)
+        runtime.restart(obj, plan)
+        path = live.bake_point_cache(context, obj, lambda: runtime.evaluate(obj, plan),
+                                     s.frame_start, s.frame_end, s.cache_path, runtime.tool)
+        runtime.unbind(obj)
+        return (f"Baked frames {s.frame_start}-{s.frame_end} to {path} and added a Mesh Cache "
+                "modifier")
+
+    def bake(self, context, obj):
+        return self.bake_point_cache(context, obj)
 
     def execute(self, context):
-        obj = context.active_object
-        s = runtime.settings(obj)
         try:
-            plan = get_plan(obj)
-            if restart is not None:
-                restart(obj, plan)
-            path = live.bake_point_cache(context, obj, lambda: evaluate(obj, plan),
-                                         s.frame_start, s.frame_end, s.cache_path, runtime.tool)
+            message = self.bake(context, context.active_object)
         except (ValueError, OSError) as err:
             return cancel(self, err)
-        runtime.unbind(obj)
-        self.report({"INFO"}, f"Baked frames {s.frame_start}-{s.frame_end} to {path} and "
-                    "added a Mesh Cache modifier")
+        self.report({"INFO"}, message)
         return {"FINISHED"}
 
-    return _operator(idname, label, doc, execute,
-                     lambda cls, context: bound_mesh(cls, context, runtime) is not None)
+
+class _ListOperator(OnActiveMesh):
+    """Acts on the CollectionProperty ``collection`` of the active object's settings
+    ``settings_attr``, whose active item is ``index``."""
+
+    settings_attr = collection = index = ""
+
+    def items(self, context):
+        s = getattr(context.active_object, self.settings_attr)
+        return s, getattr(s, self.collection)
 
 
-def list_operators(prefix, attr, collection, index, what):
-    """Add and Remove operators for a CollectionProperty of the active object's settings."""
-
-    def items(context):
-        return getattr(context.active_object, attr)
-
-    def add(self, context):
-        s = items(context)
-        getattr(s, collection).add()
-        setattr(s, index, len(getattr(s, collection)) - 1)
+class ListAdd(_ListOperator):
+    def execute(self, context):
+        s, items = self.items(context)
+        items.add()
+        setattr(s, self.index, len(items) - 1)
         return {"FINISHED"}
 
-    def remove(self, context):
-        s = items(context)
-        getattr(s, collection).remove(getattr(s, index))
-        setattr(s, index, max(0, getattr(s, index) - 1))
-        return {"FINISHED"}
 
-    def can_remove(cls, context):
+class ListRemove(_ListOperator):
+    @classmethod
+    def poll(cls, context):
         obj = active_mesh(cls, context)
-        return obj is not None and len(getattr(getattr(obj, attr), collection)) > 0
+        return obj is not None and len(getattr(getattr(obj, cls.settings_attr),
+                                               cls.collection)) > 0
 
-    return (
-        _operator(f"logexp.{prefix}_add", f"Add {what}", f"Add a {what.lower()}", add,
-                  lambda cls, context: active_mesh(cls, context) is not None),
-        _operator(f"logexp.{prefix}_remove", f"Remove {what}",
-                  f"Remove the selected {what.lower()}", remove, can_remove),
-    )
-
-
-def _operator(idname, label, doc, execute, poll):
-    name = "LOGEXP_OT_" + idname.split(".", 1)[1]
-    return type(name, (bpy.types.Operator,), {
-        "__doc__": doc,
-        "bl_idname": idname,
-        "bl_label": label,
-        "bl_options": {"REGISTER", "UNDO"},
-        "poll": classmethod(poll),
-        "execute": execute,
-    })
+    def execute(self, context):
+        s, items = self.items(context)
+        items.remove(getattr(s, self.index))
+        setattr(s, self.index, max(0, getattr(s, self.index) - 1))
+        return {"FINISHED"}

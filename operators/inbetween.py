@@ -5,7 +5,7 @@ import numpy as np
 from bpy.props import EnumProperty, IntProperty
 
 from ..core import inbetween as path_core
-from . import bridge
+from . import bridge, common
 
 METHOD_ITEMS = [
     ("SCREW", "Screw Motion",
@@ -35,13 +35,10 @@ def _label(target):
     return f'"{target.name}"'
 
 
-class LOGEXP_OT_inbetween(bpy.types.Operator):
-    """Insert in-between keys along the screw motion or log-exp path between two keys, so
-    the motion neither wobbles nor shrinks the way per-channel interpolation does"""
-
-    bl_idname = "logexp.inbetween"
-    bl_label = "Insert In-betweens"
-    bl_options = {"REGISTER", "UNDO"}
+class InbetweenOptions:
+    """The in-between settings, declared once: the operator's properties and, through
+    ``ui.settings.LOGEXP_PG_inbetween``, the sidebar's ``Scene.logexp.inbetween`` (a mixin:
+    Blender registers its annotations with each class that inherits it)."""
 
     frame_start: IntProperty(name="Start Frame", description="Frame of the first key",
                              default=1)
@@ -53,6 +50,21 @@ class LOGEXP_OT_inbetween(bpy.types.Operator):
                          description="How the transform moves between the keys")
     timing: EnumProperty(name="Timing", items=TIMING_ITEMS, default="LINEAR",
                          description="How fast the transform moves along the path")
+
+
+def copy_options(source, target):
+    """Copy every in-between setting from ``source`` to ``target`` (settings, operator)."""
+    for name in InbetweenOptions.__annotations__:
+        setattr(target, name, getattr(source, name))
+
+
+class LOGEXP_OT_inbetween(InbetweenOptions, bpy.types.Operator):
+    """Insert in-between keys along the screw motion or log-exp path between two keys, so
+    the motion neither wobbles nor shrinks the way per-channel interpolation does"""
+
+    bl_idname = "logexp.inbetween"
+    bl_label = "Insert In-betweens"
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -68,21 +80,20 @@ class LOGEXP_OT_inbetween(bpy.types.Operator):
         try:
             plan, shear = self._plan(context)
         except ValueError as err:
-            self.report({"ERROR"}, str(err))
-            return {"CANCELLED"}
+            return common.cancel(self, err)
         scene = context.scene
         wm = context.window_manager
-        current = (scene.frame_current, scene.frame_subframe)
         inserted = 0
         wm.progress_begin(0, len(plan))
-        try:
-            scene.frame_set(self.frame_start)
-            for i, (target, frames, loc, rot, scale, channels) in enumerate(plan):
-                inserted += bridge.key_transforms(target, frames, loc, rot, scale, channels)
-                wm.progress_update(i + 1)
-        finally:
-            wm.progress_end()
-            scene.frame_set(current[0], subframe=current[1])
+        with bridge.kept_frame(scene):
+            try:
+                bridge.set_frame(scene, self.frame_start)
+                for i, (target, frames, loc, rot, scale, channels) in enumerate(plan):
+                    inserted += bridge.key_transforms(target, frames, loc, rot, scale,
+                                                      channels)
+                    wm.progress_update(i + 1)
+            finally:
+                wm.progress_end()
         if shear > 1e-4:
             self.report({"WARNING"},
                         f"The path passes through shear of {shear:.3g} that location, "
@@ -104,7 +115,7 @@ class LOGEXP_OT_inbetween(bpy.types.Operator):
         if not targets:
             raise ValueError("Select objects, or pose bones in Pose Mode, that have keys")
         for target in targets:
-            if target.id_data.library is not None:
+            if bridge.is_linked(target, data=False):
                 raise ValueError(f"{_label(target)} is linked from a library and cannot be "
                                  "keyed: make it local or use a library override")
             keyed = bridge.keyed_frames(target)
@@ -135,7 +146,7 @@ class LOGEXP_OT_inbetween(bpy.types.Operator):
     @staticmethod
     def _channels_to_key(target, start, loc, rot, scale):
         """Key the channels that are animated or that move along the path."""
-        animated = bridge.transform_fcurves(target)
+        animated = bridge.animated_channels(target)
         start_loc, start_rot, start_scale, _ = path_core.to_channels(start)
         keyed = set()
         if "location" in animated or np.abs(loc - start_loc).max() > _CHANGE_TOL:
@@ -148,4 +159,32 @@ class LOGEXP_OT_inbetween(bpy.types.Operator):
         return keyed
 
 
-classes = (LOGEXP_OT_inbetween,)
+class LOGEXP_OT_inbetween_range_from_keys(common.Undoable, bpy.types.Operator):
+    """Set the in-between range to the keys around the current frame of the active target"""
+
+    bl_idname = "logexp.inbetween_range_from_keys"
+    bl_label = "Keys Around Current Frame"
+
+    @classmethod
+    def poll(cls, context):
+        if not selected_targets(context):
+            cls.poll_message_set("Select a keyed object, or pose bone in Pose Mode")
+            return False
+        return True
+
+    def execute(self, context):
+        settings = context.scene.logexp.inbetween
+        frame = context.scene.frame_current
+        target = context.active_pose_bone if context.mode == "POSE" else context.active_object
+        target = target or selected_targets(context)[0]
+        keyed = bridge.keyed_frames(target)
+        before = [f for f in keyed if f <= frame]
+        after = [f for f in keyed if f > frame]
+        if not before or not after:
+            return common.cancel(self, ValueError(
+                f'"{target.name}" needs a transform key on each side of frame {frame}'))
+        settings.frame_start, settings.frame_end = int(before[-1]), int(after[0])
+        return {"FINISHED"}
+
+
+classes = (LOGEXP_OT_inbetween, LOGEXP_OT_inbetween_range_from_keys)

@@ -1,6 +1,7 @@
-"""What the live tools share: the update handlers, result shape keys and point-cache bakes.
+"""What the live tools share: the update handlers, the per-object runtime, point-cache bakes.
 
-Each tool (morph, edit, cage) registers an adapter object with:
+Each tool (morph, edit, cage) is a ``Runtime`` subclass; ``operators.register`` hands one
+instance of each to ``register``. A runtime knows:
 
 - ``bound_objects(scene)``: the objects it drives;
 - ``apply(obj)``: evaluate and write the result, returning False when skipped;
@@ -13,28 +14,15 @@ update it causes would both evaluate: tools skip work when their inputs did not 
 (see ``unchanged``).
 """
 
-import os
-
 import bpy
 import numpy as np
 from bpy.app.handlers import persistent
 
-from ..core import pointcache
 from . import bridge
 
 _tools = []
 _busy = False
 _last_inputs = {}  # (tool name, object) -> inputs of the last evaluation
-
-
-def register_tool(tool):
-    if tool not in _tools:
-        _tools.append(tool)
-
-
-def unregister_tool(tool):
-    if tool in _tools:
-        _tools.remove(tool)
 
 
 def unchanged(tool_name, obj, inputs):
@@ -64,30 +52,6 @@ def _equal(a, b):
     return a == b
 
 
-def result_key(obj, name):
-    """The result shape key ``name`` (value 1, relative to the basis), made if missing;
-    a Basis is added first when the mesh has no shape keys. Returns (key, created_basis)."""
-    created_basis = obj.data.shape_keys is None
-    if created_basis:
-        obj.shape_key_add(name="Basis", from_mix=False)
-    keys = obj.data.shape_keys
-    block = bridge.ensure_shape_key(obj, name, keys.reference_key)
-    block.value = 1.0
-    block.mute = False
-    return block, created_basis
-
-
-def remove_result_key(obj, name, remove_basis=False):
-    keys = obj.data.shape_keys
-    if keys is None:
-        return
-    block = keys.key_blocks.get(name)
-    if block is not None:
-        obj.shape_key_remove(block)
-    if remove_basis and keys.key_blocks and len(keys.key_blocks) == 1:
-        obj.shape_key_clear()
-
-
 def _run(tool, obj):
     global _busy
     if _busy:
@@ -110,12 +74,7 @@ def on_frame_change(scene, depsgraph=None):
 def on_depsgraph_update(scene, depsgraph):
     if _busy:
         return  # our own writes
-    changed = set()
-    for update in depsgraph.updates:
-        id_ = update.id
-        if isinstance(id_, bpy.types.Object) and (update.is_updated_transform
-                                                   or update.is_updated_geometry):
-            changed.add(id_.original.name)
+    changed = bridge.changed_objects(depsgraph)
     if not changed:
         return
     for tool in _tools:
@@ -141,7 +100,11 @@ _handlers = (
 )
 
 
-def register():
+def register(tools):
+    """Install the handlers and drive the given runtimes."""
+    for tool in tools:
+        if tool not in _tools:
+            _tools.append(tool)
     for handlers, fn in _handlers:
         if fn not in handlers:
             handlers.append(fn)
@@ -151,33 +114,25 @@ def unregister():
     for handlers, fn in _handlers:
         while fn in handlers:
             handlers.remove(fn)
-    for tool in list(_tools):
+    for tool in _tools:
         tool.forget()
+    _tools.clear()
     _last_inputs.clear()
 
 
-def lock_interface_for_render(scene):
-    """Rendering runs on another thread: live tools may only write while it waits."""
-    scene.render.use_lock_interface = True
-
-
-def check_cache_path(path):
-    """The absolute path of a cache file, or ValueError saying what to change."""
-    if not path:
-        raise ValueError("Give a cache file path")
-    if path.startswith("//") and not bpy.data.filepath:
-        raise ValueError("Save the .blend file first (the cache path is relative to it), or "
-                         "give an absolute cache path")
-    absolute = bpy.path.abspath(path)
-    folder = os.path.dirname(absolute) or "."
-    if not os.path.isdir(folder):
-        raise ValueError(f"The folder of the cache file does not exist: {folder}")
-    return absolute
-
-
-def default_cache_path(obj, tool):
-    """``//<object>_<tool>.pc2``: next to the .blend, one file per object and tool."""
-    return "//" + bpy.path.clean_name(f"{obj.name}_{tool}") + ".pc2"
+def on_setting_changed(settings, context):
+    """``update=`` callback of a setting that changes the result (a factor, a weight, a
+    strength): re-evaluate the bound object the setting belongs to."""
+    obj = settings.id_data
+    if not isinstance(obj, bpy.types.Object) or obj.type != "MESH":
+        return
+    try:
+        attr = settings.path_from_id().split(".", 1)[0]
+    except ValueError:  # not reachable from the object
+        return
+    for tool in _tools:
+        if tool.attr == attr and tool.settings(obj).bound:
+            tool.apply(obj)
 
 
 def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path, tool):
@@ -188,47 +143,98 @@ def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path, tool)
     global _busy
     if frame_end < frame_start:
         raise ValueError(f"End frame ({frame_end}) comes before start frame ({frame_start})")
-    path = path or default_cache_path(obj, tool)
-    absolute = check_cache_path(path)
+    path = path or bridge.default_cache_path(obj, tool)
+    bridge.check_cache_path(path)
     scene = context.scene
     wm = context.window_manager
-    current = (scene.frame_current, scene.frame_subframe)
-    frames = np.empty((frame_end - frame_start + 1, len(obj.data.vertices), 3))
+    frames = np.empty((frame_end - frame_start + 1, bridge.vertex_count(obj), 3))
     wm.progress_begin(0, len(frames))
-    _busy = True
-    try:
-        for i, frame in enumerate(range(frame_start, frame_end + 1)):
-            scene.frame_set(frame)
-            frames[i] = evaluate()
-            wm.progress_update(i + 1)
-    finally:
-        _busy = False
-        wm.progress_end()
-        scene.frame_set(current[0], subframe=current[1])
-    pointcache.write_pc2(absolute, frames, start=frame_start, rate=1.0)
-    bridge.add_mesh_cache(obj, path, frame_start)
-    return absolute
+    with bridge.kept_frame(scene):  # back to the user's frame once the handlers run again
+        _busy = True
+        try:
+            for i, frame in enumerate(range(frame_start, frame_end + 1)):
+                bridge.set_frame(scene, frame)
+                frames[i] = evaluate()
+                wm.progress_update(i + 1)
+        finally:
+            _busy = False
+            wm.progress_end()
+    return bridge.write_point_cache(obj, path, frames, frame_start)
 
 
 class Runtime:
-    """What each live tool keeps per object: its cached plan, a message for the panel, and
-    the shared apply step (look up the result key, skip unchanged inputs, evaluate, write).
+    """What a live tool keeps per object (its cached plan, a message for the panel) and the
+    steps every tool shares: apply (look up the result key, skip unchanged inputs, evaluate,
+    write), get_plan (rebuild lazily after load or undo), bind state, unbind.
 
-    ``tool`` names the tool (``"edit"``), ``attr`` its settings on Object (``"logexp_edit"``),
-    ``result_name`` its result shape key. The tool supplies ``plan_key(obj)`` (what the plan
-    depends on), ``inputs(obj)`` (what a frame depends on besides the plan),
-    ``evaluate(obj, inputs)`` (positions; it may reuse what ``inputs`` read), ``watched(obj)`` (objects whose change re-evaluates ``obj``) and optionally
-    ``note(obj)``, a message to show after a good frame (e.g. fallbacks the core reported).
+    A subclass names the tool (``tool = "edit"``), its settings on Object
+    (``attr = "logexp_edit"``), its result shape key (``result_name``) and supplies
+    ``plan_key(obj)`` (what the plan depends on), ``build_plan(obj)``,
+    ``inputs(obj)`` (what a frame depends on besides the plan) and
+    ``evaluate(obj, plan=None, inputs=None)`` (positions; it may reuse what ``inputs`` read);
+    optionally ``check_object(obj)`` / ``check_data(obj)`` (more checks),
+    ``watched(obj)``, ``note(obj)`` (a message after a good frame, e.g. fallbacks
+    the core reported), ``on_bind(obj, plan)`` (tool state saved at Bind) and
+    ``restart(obj, plan)`` (drop state carried between frames before a bake).
     """
 
-    def __init__(self, tool, attr, result_name, plan_key, inputs, evaluate, watched,
-                 note=None):
-        self.tool, self.attr, self.result_name = tool, attr, result_name
-        self._plan_key, self._inputs, self._evaluate = plan_key, inputs, evaluate
-        self.watched = watched
-        self._note = note  # obj -> message worth showing after a good frame, or ""
+    tool = ""
+    attr = ""
+    result_name = ""
+    applied_name = ""  # the shape key Apply as Shape Key makes
+    # check_object's wording, per tool
+    select_message = "Select a mesh object"
+    not_mesh_hint = ""
+    edit_mode_message = "Leave Edit Mode first"
+
+    def __init__(self):
         self._plans = {}
         self._status = {}
+
+    # ------------------------------------------------------------ what a tool supplies
+
+    def check_object(self, obj):
+        """Raise ValueError, in words saying what to change, when ``obj`` cannot be used."""
+        if obj is None:
+            raise ValueError(self.select_message)
+        if obj.type != "MESH":
+            raise ValueError(f'"{obj.name}" is a {obj.type.lower()}, not a mesh'
+                             + self.not_mesh_hint)
+        if bridge.is_linked(obj):
+            raise ValueError(f'"{obj.name}" is linked from a library and cannot be changed: '
+                             "make it local or use a library override")
+        self.check_data(obj)
+        if obj.mode == "EDIT":
+            raise ValueError(self.edit_mode_message)
+
+    def check_data(self, obj):
+        """Tool-specific checks of the object's data, before the Edit Mode check."""
+
+    def plan_key(self, obj):
+        raise NotImplementedError
+
+    def build_plan(self, obj):
+        raise NotImplementedError
+
+    def inputs(self, obj):
+        raise NotImplementedError
+
+    def evaluate(self, obj, plan=None, inputs=None):
+        raise NotImplementedError
+
+    def watched(self, obj):
+        return set()
+
+    def note(self, obj):
+        return ""
+
+    def on_bind(self, obj, plan):
+        pass
+
+    def restart(self, obj, plan):
+        pass
+
+    # ------------------------------------------------------------------ shared steps
 
     def settings(self, obj):
         return getattr(obj, self.attr)
@@ -258,52 +264,73 @@ class Runtime:
             invalidate(self.tool, obj)
 
     def remember(self, obj, plan):
-        self._plans[obj.name_full] = (self._plan_key(obj), plan)
+        self._plans[obj.name_full] = (self.plan_key(obj), plan)
         invalidate(self.tool, obj)
 
     def cached(self, obj):
         """The cached plan if it still fits the object's settings and topology, else None."""
         hit = self._plans.get(obj.name_full)
-        return hit[1] if hit is not None and hit[0] == self._plan_key(obj) else None
+        return hit[1] if hit is not None and hit[0] == self.plan_key(obj) else None
+
+    def rebuild(self, obj):
+        """The plan of an object bound earlier (before a load or an undo)."""
+        return self.build_plan(obj)
+
+    def get_plan(self, obj):
+        """The cached plan of a bound object, rebuilt when its settings changed."""
+        plan = self.cached(obj)
+        if plan is not None:
+            return plan
+        if bridge.topology_text(obj.data) != self.settings(obj).signature:
+            raise ValueError(f'The mesh of "{obj.name}" changed since Bind (vertices or faces '
+                             "added or removed): press Bind again")
+        plan = self.rebuild(obj)
+        self.remember(obj, plan)
+        return plan
 
     def bound_objects(self, scene):
-        return [o for o in scene.objects if o.type == "MESH" and self.settings(o).bound]
+        return [o for o in bridge.mesh_objects(scene) if self.settings(o).bound]
 
     def apply(self, obj):
         """Evaluate a bound object into its result key; returns False when skipped."""
-        s = self.settings(obj)
-        keys = obj.data.shape_keys
-        block = keys.key_blocks.get(s.result_key or self.result_name) if keys else None
-        if block is None:
+        name = self.settings(obj).result_key or self.result_name
+        points = bridge.key_point_count(obj, name)
+        if points is None:
             self._status[obj.name_full] = "The result shape key was removed: press Bind again"
             return False
-        if len(obj.data.vertices) != len(block.points):
+        if bridge.vertex_count(obj) != points:
             self._status[obj.name_full] = "The mesh changed since Bind: press Bind again"
             return False
         try:
-            inputs = self._inputs(obj)
+            inputs = self.inputs(obj)
             if self.cached(obj) is not None and unchanged(self.tool, obj, inputs):
                 return False  # same plan, same inputs: the key already holds this result
-            X = self._evaluate(obj, inputs)
+            X = self.evaluate(obj, inputs=inputs)
         except ValueError as err:
             self._status[obj.name_full] = str(err)
             invalidate(self.tool, obj)
             return False
-        bridge.set_shape_key_positions(block, X)
-        self.set_status(obj, self._note(obj) if self._note else "")
+        bridge.write_key(obj, name, X)
+        self.set_status(obj, self.note(obj))
         return True
 
-    def on_setting_changed(self, settings, context):
-        """``update=`` callback of a setting that changes the result (a factor, a strength)."""
-        obj = settings.id_data
-        if isinstance(obj, bpy.types.Object) and obj.type == "MESH" and \
-                self.settings(obj).bound:
-            self.apply(obj)
+    def bind(self, context, obj, plan):
+        """Make the result key, save the bind state with the file, cache the plan and show
+        the first result."""
+        s = self.settings(obj)
+        s.result_key, s.created_basis = bridge.result_key(obj, self.result_name)
+        self.on_bind(obj, plan)
+        s.signature = bridge.topology_text(obj.data)
+        s.bound = True
+        bridge.lock_interface_for_render(context.scene)
+        self.remember(obj, plan)
+        self.apply(obj)
 
     def unbind(self, obj):
         """Remove the result key (and a Basis the tool added) and forget the plan."""
         s = self.settings(obj)
-        remove_result_key(obj, s.result_key or self.result_name, remove_basis=s.created_basis)
+        bridge.remove_result_key(obj, s.result_key or self.result_name,
+                                 remove_basis=s.created_basis)
         s.bound = False
         s.result_key = ""
         s.created_basis = False

@@ -1,9 +1,10 @@
-"""The "LogExp" tab of the 3D View sidebar."""
+"""The "LogExp" tab of the 3D View sidebar: one panel per tool and the lists they show."""
 
 import bpy
 
-from ..operators import bridge, cage_live, edit_live, morph_live
-from ..operators.inbetween import selected_targets
+from ..operators import cage_live, edit_live, morph_live
+from ..operators.cage_live import STRENGTHS
+from ..operators.inbetween import copy_options
 
 
 class _SidebarPanel:
@@ -14,15 +15,6 @@ class _SidebarPanel:
     bl_category = "LogExp"
 
 
-class _MeshToolPanel(_SidebarPanel):
-    """A tool panel shown for the active mesh object."""
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH"
-
-
 def draw_list(layout, list_id, settings, collection, index, prefix, rows=2):
     row = layout.row()
     row.template_list(list_id, "", settings, collection, settings, index, rows=rows)
@@ -31,17 +23,11 @@ def draw_list(layout, list_id, settings, collection, index, prefix, rows=2):
     sub.operator(f"logexp.{prefix}_remove", icon="REMOVE", text="")
 
 
-def draw_bind(layout, tool, settings, runtime, obj):
-    """Bind / Unbind buttons, then what the last evaluation had to say."""
-    row = layout.row(align=True)
-    row.operator(f"logexp.{tool}_bind", text="Re-bind" if settings.bound else "Bind",
-                 icon="LINKED")
-    row.operator(f"logexp.{tool}_unbind", text="Unbind", icon="UNLINKED")
-    message = runtime.status(obj)
-    if message:
-        layout.label(text=message, icon="ERROR")
-    for note in runtime.notes(obj):
-        layout.label(text=note, icon="INFO")
+def split_column(layout):
+    """A column with labels beside the fields."""
+    col = layout.column()
+    col.use_property_split = True
+    return col
 
 
 def draw_cache(layout, settings, operator, text="Bake Point Cache", target=None):
@@ -54,34 +40,35 @@ def draw_cache(layout, settings, operator, text="Bake Point Cache", target=None)
         op.target = target
 
 
-class LOGEXP_OT_inbetween_range_from_keys(bpy.types.Operator):
-    """Set the in-between range to the keys around the current frame of the active target"""
-
-    bl_idname = "logexp.inbetween_range_from_keys"
-    bl_label = "Keys Around Current Frame"
-    bl_options = {"REGISTER", "UNDO"}
+class _MeshToolPanel(_SidebarPanel):
+    """A tool panel shown for the active mesh object. Its ``draw`` uses nothing of ``self``
+    but ``layout`` (the tests draw panels on a stand-in)."""
 
     @classmethod
     def poll(cls, context):
-        if not selected_targets(context):
-            cls.poll_message_set("Select a keyed object, or pose bone in Pose Mode")
-            return False
-        return True
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH"
 
-    def execute(self, context):
-        settings = context.scene.logexp.inbetween
-        frame = context.scene.frame_current
-        target = context.active_pose_bone if context.mode == "POSE" else context.active_object
-        target = target or selected_targets(context)[0]
-        keyed = bridge.keyed_frames(target)
-        before = [f for f in keyed if f <= frame]
-        after = [f for f in keyed if f > frame]
-        if not before or not after:
-            self.report({"ERROR"}, f'"{target.name}" needs a transform key on each side of '
-                        f"frame {frame}")
-            return {"CANCELLED"}
-        settings.frame_start, settings.frame_end = int(before[-1]), int(after[0])
-        return {"FINISHED"}
+
+def draw_bind(layout, runtime, obj):
+    """Bind / Unbind buttons, then what the last evaluation had to say."""
+    tool = runtime.tool
+    row = layout.row(align=True)
+    row.operator(f"logexp.{tool}_bind", text="Re-bind" if runtime.settings(obj).bound
+                 else "Bind", icon="LINKED")
+    row.operator(f"logexp.{tool}_unbind", text="Unbind", icon="UNLINKED")
+    message = runtime.status(obj)
+    if message:
+        layout.label(text=message, icon="ERROR")
+    for note in runtime.notes(obj):
+        layout.label(text=note, icon="INFO")
+
+
+def draw_keep(layout, runtime, obj):
+    """Bind and the two ways of keeping the result: Apply as Shape Key, Bake Point Cache."""
+    draw_bind(layout, runtime, obj)
+    layout.operator(f"logexp.{runtime.tool}_apply", icon="SHAPEKEY_DATA")
+    draw_cache(layout.box(), runtime.settings(obj), f"logexp.{runtime.tool}_bake")
 
 
 class LOGEXP_PT_inbetween(_SidebarPanel, bpy.types.Panel):
@@ -94,23 +81,23 @@ class LOGEXP_PT_inbetween(_SidebarPanel, bpy.types.Panel):
         col = layout.column(align=True)
         col.prop(settings, "frame_start")
         col.prop(settings, "frame_end")
-        layout.operator(LOGEXP_OT_inbetween_range_from_keys.bl_idname, icon="KEYFRAME")
+        layout.operator("logexp.inbetween_range_from_keys", icon="KEYFRAME")
         layout.prop(settings, "step")
         layout.prop(settings, "method")
         layout.prop(settings, "timing")
-        op = layout.operator("logexp.inbetween", icon="IPO_EASE_IN_OUT")
-        op.frame_start = settings.frame_start
-        op.frame_end = settings.frame_end
-        op.step = settings.step
-        op.method = settings.method
-        op.timing = settings.timing
+        copy_options(settings, layout.operator("logexp.inbetween", icon="IPO_EASE_IN_OUT"))
 
 
-class LOGEXP_UL_morph_constraints(bpy.types.UIList):
+class _RowList:
+    """A UIList drawing each item as one aligned row (``draw_row``)."""
+
     def draw_item(self, context, layout, data, item, icon, active_data, active_property,
                   index=0):
-        obj = data.id_data
-        row = layout.row(align=True)
+        self.draw_row(layout.row(align=True), data.id_data, item)
+
+
+class LOGEXP_UL_morph_constraints(_RowList, bpy.types.UIList):
+    def draw_row(self, row, obj, item):
         row.prop_search(item, "vertex_group", obj, "vertex_groups", text="")
         row.prop(item, "curve", text="")
         row.prop(item, "hard", text="", icon="PINNED" if item.hard else "UNPINNED")
@@ -118,14 +105,17 @@ class LOGEXP_UL_morph_constraints(bpy.types.UIList):
             row.prop(item, "weight", text="")
 
 
-class LOGEXP_UL_blend_keys(bpy.types.UIList):
-    def draw_item(self, context, layout, data, item, icon, active_data, active_property,
-                  index=0):
-        obj = data.id_data
-        row = layout.row(align=True)
+class LOGEXP_UL_blend_keys(_RowList, bpy.types.UIList):
+    def draw_row(self, row, obj, item):
         if obj.data.shape_keys:
             row.prop_search(item, "key", obj.data.shape_keys, "key_blocks", text="")
         row.prop(item, "weight", text="")
+
+
+class LOGEXP_UL_edit_handles(_RowList, bpy.types.UIList):
+    def draw_row(self, row, obj, item):
+        row.prop_search(item, "vertex_group", obj, "vertex_groups", text="")
+        row.prop(item, "control", text="")
 
 
 class LOGEXP_PT_morph(_MeshToolPanel, bpy.types.Panel):
@@ -140,8 +130,7 @@ class LOGEXP_PT_morph(_MeshToolPanel, bpy.types.Panel):
             layout.label(text="Add shape keys to morph between", icon="INFO")
             return
         layout.prop(s, "mode", expand=True)
-        col = layout.column()
-        col.use_property_split = True
+        col = split_column(layout)
         if s.mode == "TWO_KEY":
             col.prop_search(s, "source_key", keys, "key_blocks")
             col.prop_search(s, "target_key", keys, "key_blocks")
@@ -156,69 +145,49 @@ class LOGEXP_PT_morph(_MeshToolPanel, bpy.types.Panel):
         else:
             draw_list(layout, "LOGEXP_UL_blend_keys", s, "blend_keys", "blend_index",
                       "morph_blend_key", rows=3)
-        draw_bind(layout, "morph", s, morph_live.runtime, obj)
+        draw_bind(layout, morph_live.runtime, obj)
         box = layout.box()
         box.label(text="Bake")
-        col = box.column()
-        col.use_property_split = True
+        col = split_column(box)
         col.prop(s, "inbetweens")
         col.operator("logexp.morph_bake", text="Bake In-betweens").target = "INBETWEENS"
         draw_cache(col, s, "logexp.morph_bake", target="POINTCACHE")
         layout.operator("logexp.morph_show_distortion", icon="MOD_VERTEX_WEIGHT")
 
 
-class LOGEXP_UL_edit_handles(bpy.types.UIList):
-    def draw_item(self, context, layout, data, item, icon, active_data, active_property,
-                  index=0):
-        obj = data.id_data
-        row = layout.row(align=True)
-        row.prop_search(item, "vertex_group", obj, "vertex_groups", text="")
-        row.prop(item, "control", text="")
-
-
 class LOGEXP_PT_edit(_MeshToolPanel, bpy.types.Panel):
     bl_label = "Edit"
 
     def draw(self, context):
-        layout = self.layout
-        obj = context.active_object
+        layout, obj = self.layout, context.active_object
         s = obj.logexp_edit
-        col = layout.column()
-        col.use_property_split = True
-        col.prop_search(s, "anchor_group", obj, "vertex_groups")
+        split_column(layout).prop_search(s, "anchor_group", obj, "vertex_groups")
         layout.label(text="Handles (vertex group, control object)")
         draw_list(layout, "LOGEXP_UL_edit_handles", s, "handles", "handle_index", "edit_handle")
-        col = layout.column()
-        col.use_property_split = True
+        col = split_column(layout)
         col.prop(s, "order")
         col.prop(s, "blend")
-        draw_bind(layout, "edit", s, edit_live.runtime, obj)
-        layout.operator("logexp.edit_apply", icon="SHAPEKEY_DATA")
-        draw_cache(layout.box(), s, "logexp.edit_bake")
+        draw_keep(layout, edit_live.runtime, obj)
 
 
 class LOGEXP_PT_cage(_MeshToolPanel, bpy.types.Panel):
     bl_label = "Cage"
 
     def draw(self, context):
-        layout = self.layout
         obj = context.active_object
         s = obj.logexp_cage
-        col = layout.column()
-        col.use_property_split = True
+        col = split_column(self.layout)
         col.prop(s, "cage")
         col.prop(s, "method")
         if s.method == "LOGEXP":
-            for name in ("rotation", "scale", "stretch"):
+            for name in STRENGTHS:
                 row = col.row(align=True)
                 row.prop(s, f"{name}_strength")
                 if s.cage is not None:
                     row.prop_search(s, f"{name}_group", s.cage, "vertex_groups", text="")
-        draw_bind(layout, "cage", s, cage_live.runtime, obj)
-        layout.operator("logexp.cage_apply", icon="SHAPEKEY_DATA")
-        draw_cache(layout.box(), s, "logexp.cage_bake")
+        draw_keep(self.layout, cage_live.runtime, obj)
 
 
-classes = (LOGEXP_OT_inbetween_range_from_keys, LOGEXP_PT_inbetween,
+classes = (LOGEXP_PT_inbetween,
            LOGEXP_UL_morph_constraints, LOGEXP_UL_blend_keys, LOGEXP_PT_morph,
            LOGEXP_UL_edit_handles, LOGEXP_PT_edit, LOGEXP_PT_cage)

@@ -4,8 +4,8 @@ import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
                        FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 
-from ..operators import cage_live, edit_live, morph_live
-from ..operators.inbetween import METHOD_ITEMS, TIMING_ITEMS
+from ..operators.inbetween import InbetweenOptions
+from ..operators.live import on_setting_changed
 
 
 class _BoundTool:
@@ -25,13 +25,8 @@ class _BoundTool:
     created_basis: BoolProperty(default=False, description="Bind added the Basis key")
 
 
-class LOGEXP_PG_inbetween(bpy.types.PropertyGroup):
-    frame_start: IntProperty(name="Start", description="Frame of the first key", default=1)
-    frame_end: IntProperty(name="End", description="Frame of the second key", default=25)
-    step: IntProperty(name="Step", description="Insert a key every this many frames",
-                      default=2, min=1)
-    method: EnumProperty(name="Path", items=METHOD_ITEMS, default="SCREW")
-    timing: EnumProperty(name="Timing", items=TIMING_ITEMS, default="LINEAR")
+class LOGEXP_PG_inbetween(InbetweenOptions, bpy.types.PropertyGroup):
+    """The in-between range and path the sidebar offers (declared with the operator)."""
 
 
 class LOGEXP_PG_settings(bpy.types.PropertyGroup):
@@ -57,7 +52,7 @@ class LOGEXP_PG_morph_constraint(bpy.types.PropertyGroup):
 class LOGEXP_PG_blend_key(bpy.types.PropertyGroup):
     key: StringProperty(name="Shape Key", description="Shape key blended relative to the basis")
     weight: FloatProperty(name="Weight", default=0.0, soft_min=0.0, soft_max=1.0,
-                          update=morph_live.on_setting_changed,
+                          update=on_setting_changed,
                           description="Weight of this key in the rotation-aware blend")
 
 
@@ -77,7 +72,7 @@ class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
     turns: IntProperty(name="Extra Turns", default=0, soft_min=-3, soft_max=3,
                        description="Whole turns added to the least rotation the keys allow")
     factor: FloatProperty(name="Factor", default=0.0, soft_min=0.0, soft_max=1.0,
-                          update=morph_live.on_setting_changed,
+                          update=on_setting_changed,
                           description="0 is the source, 1 the target; outside extrapolates. "
                           "Keyframe it to animate the morph")
     constraints: CollectionProperty(type=LOGEXP_PG_morph_constraint)
@@ -111,7 +106,7 @@ class LOGEXP_PG_edit(_BoundTool, bpy.types.PropertyGroup):
         ("1", "Harmonic", "Weights of order 1"),
         ("2", "Biharmonic", "Weights of order 2: a smoother falloff"),
     ])
-    blend: EnumProperty(name="Blend", default="LOGEXP", update=edit_live.on_setting_changed,
+    blend: EnumProperty(name="Blend", default="LOGEXP", update=on_setting_changed,
                         items=[
         ("LOGEXP", "Log-Exp", "Blend rotations and stretches in the Lie algebra"),
         ("LINEAR", "Linear Matrices", "Blend 3x3 matrices linearly (collapses twists; for "
@@ -126,13 +121,13 @@ def _cage_poll(self, obj):
 
 def _strength(name, what):
     return FloatProperty(name=name, default=1.0, min=0.0, soft_max=2.0,
-                         update=cage_live.on_setting_changed,
+                         update=on_setting_changed,
                          description=f"How much of the cage's {what} reaches the mesh (1: all, "
                          "0: none); inside the vertex group below when one is set")
 
 
 def _region(what):
-    return StringProperty(name="Region", update=cage_live.on_setting_changed,
+    return StringProperty(name="Region", update=on_setting_changed,
                           description=f"Cage vertex group where the {what} strength applies "
                           "(weighted); empty applies it everywhere")
 

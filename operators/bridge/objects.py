@@ -1,0 +1,86 @@
+"""Objects and pose bones: matrices, rotation channels, library links, selection."""
+
+import bpy
+import numpy as np
+
+EULER_MODES = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}
+
+
+def world_matrix(obj):
+    """The object's world matrix, ``(4, 4)`` float64."""
+    return np.array(obj.matrix_world, dtype=np.float64)
+
+
+def basis_matrix(target):
+    """``matrix_basis`` (what the transform channels hold), ``(4, 4)`` float64."""
+    return np.array(target.matrix_basis, dtype=np.float64)
+
+
+def rotation_euler(target):
+    """The Euler rotation channels, a tuple of 3 floats (whatever the rotation mode)."""
+    return tuple(target.rotation_euler)
+
+
+def rotates_in_euler(target):
+    """True when the target's rotation mode is an Euler mode."""
+    return target.rotation_mode in EULER_MODES
+
+
+def euler_matrices(target, angles):
+    """Rotation matrices ``(k, 3, 3)`` of Euler angles ``(k, 3)`` in the target's rotation
+    mode (an Euler mode)."""
+    from mathutils import Euler
+
+    mode = target.rotation_mode
+    return np.array([np.array(Euler(a, mode).to_matrix(), dtype=np.float64)
+                     for a in np.asarray(angles, dtype=np.float64).tolist()])
+
+
+def object_named(name):
+    """The object called ``name`` in the file, or None."""
+    return bpy.data.objects.get(name)
+
+
+def exists(obj):
+    """True while ``obj`` is an object of the file (not None, not deleted)."""
+    return obj is not None and obj.name in bpy.data.objects
+
+
+def is_linked(target, data=True):
+    """True when the target (an object or pose bone) comes from a library; with ``data``,
+    also when the object's data does."""
+    if target.id_data.library is not None:
+        return True
+    return data and isinstance(target, bpy.types.Object) and target.data is not None \
+        and target.data.library is not None
+
+
+def select_pose_bone(pose_bone, state):
+    """Select or deselect a pose bone: 5.0+ keeps selection on the PoseBone, 4.5 on its Bone."""
+    owner = pose_bone if "select" in pose_bone.bl_rna.properties else pose_bone.bone
+    owner.select = state
+
+
+def select_only(view_layer, obj, bones=None):
+    """Make ``obj`` the active and only selected object; with ``bones`` (names), enter Pose
+    Mode and select just those bones. Returns the context override for operators."""
+    for other in view_layer.objects:
+        other.select_set(False)
+    obj.select_set(True)
+    view_layer.objects.active = obj
+    override = {"selected_objects": [obj], "active_object": obj, "object": obj}
+    if bones:
+        with bpy.context.temp_override(**override):
+            bpy.ops.object.mode_set(mode="POSE")
+        for pb in obj.pose.bones:
+            select_pose_bone(pb, pb.name in bones)
+        override["selected_pose_bones"] = [obj.pose.bones[b] for b in bones]
+    return override
+
+
+def make_active(view_layer, obj):
+    """Make ``obj`` the active object when it is in the view layer; returns the context
+    override for operators acting on it."""
+    if obj.name in view_layer.objects:
+        view_layer.objects.active = obj
+    return {"active_object": obj, "object": obj, "selected_objects": [obj]}
