@@ -19,4 +19,4 @@ def assert_moved(moved, rest, at_least):
     """Some vertex of `moved` is at least `at_least` away from `rest`: a test that compares
     the add-on with itself must compare something that moved."""
     shift = float(np.abs(np.asarray(moved) - np.asarray(rest)).max())
-    assert shift > at_least, "moved only {:.3g} from rest (needs > {})".format(shift, at_least)
+    assert shift > at_least, "moved only {:.3g} from the shape it is compared with (needs > {})".format(shift, at_least)

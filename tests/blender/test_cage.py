@@ -36,9 +36,10 @@ def test_edit_mode_object_motion_and_animation_drive_the_mesh(blender, tmp_path)
     assert out["ret"] == ["FINISHED"], out["msg"]
     for f in ("1", "3", "5"):
         np.testing.assert_allclose(out["baked"][f], out["live"][f], atol=1e-5)
-    # The bake is compared with the live cage: both must have moved (the poles by 0.15, 0.3).
-    assert_moved(out["baked"]["3"], rest, 0.1)
-    assert_moved(out["baked"]["5"], rest, 0.2)
+    # The bake is compared with the live cage: the squash must have moved the baked frames
+    # from frame 1 (the poles by 0.15 at frame 3 and 0.3 at frame 5).
+    assert_moved(out["baked"]["3"], out["baked"]["1"], 0.1)
+    assert_moved(out["baked"]["5"], out["baked"]["1"], 0.2)
 
 
 def test_logexp_strength_zero_on_a_region_changes_that_region(blender):

@@ -65,9 +65,9 @@ def test_live_control_move_matches_the_core_and_lands_handles(blender):
 def test_gimbal_lock_euler_equals_quaternion_and_two_handles(blender):
     out = blender.run("edit.gimbal_lock_and_two_handles")
     np.testing.assert_allclose(out["XYZ"], out["QUATERNION"], atol=1e-5)
-    # Both are the bar bent by a 90 deg turn of its top (corners 0.28 from the axis), not
-    # two equal rest shapes.
-    assert_moved(out["XYZ"], out["rest"], 0.2)
+    # Both are the bar bent by the 90 deg turn of its top (by 1.27 at most), not two equal
+    # rest shapes.
+    assert_moved(out["XYZ"], out["rest"], 0.5)
     two = out["two"]
     assert two["ret"] == ["FINISHED"], two["msg"]
     np.testing.assert_allclose(two["mid_shift"], np.tile([1.0, 0, 0], (len(two["mid_shift"]), 1)),
@@ -83,7 +83,8 @@ def test_bake_point_cache_and_cli_play_without_the_extension(blender, tmp_path):
     assert out["mods"] == ["MESH_CACHE"]
     for f in ("1", "5", "9"):
         np.testing.assert_allclose(out["played"][f], out["live"][f], atol=1e-5)
-    # Played and live agree on a top turned by 135 deg (frame 5) and 270 deg (frame 9).
+    # Played and live agree on a top turned by 135 deg (frame 5) and 270 deg (frame 9): its
+    # corners, 0.28 from the axis, moved by 0.48.
     for f in ("5", "9"):
         assert_moved(out["live"][f], out["rest"], 0.2)
 
@@ -122,5 +123,6 @@ def test_default_cache_files_are_per_object(blender, tmp_path):
     assert out["files"] == ["Bar0_edit.pc2", "Bar1_edit.pc2"]
     for name in ("Bar0", "Bar1"):
         np.testing.assert_allclose(out["baked"][name], out["live"][name], atol=1e-5)
-        assert_moved(out["live"][name], out["rest"][name], 0.2)  # a quarter turn of the top
+        # A quarter turn of the top bends each bar (by 1.23 at most).
+        assert_moved(out["live"][name], out["rest"][name], 0.5)
     assert out["keys"] == [True, True]  # the Basis the edit had to add is gone again

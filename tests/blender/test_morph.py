@@ -7,7 +7,7 @@ F32_TOL = 1e-5 (relative to the bounding box of a 4-unit bar) leaves room for th
 
 import numpy as np
 
-from checks import assert_refused, bbox
+from checks import assert_moved, assert_refused, bbox
 
 F32_TOL = 1e-5
 
@@ -54,7 +54,7 @@ def test_point_cache_bake_plays_every_frame_without_the_extension(blender, tmp_p
     assert out["cache_start"] == 1.0 and cache.shape[0] == 10
     core = np.array([frame["core"] for frame in out["frames"]])
     np.testing.assert_allclose(cache, core, atol=F32_TOL * bbox(core[-1]))
-    assert np.abs(cache[-1] - out["rest"]).max() > 0.5  # the last frame is bent
+    assert_moved(cache[-1], out["rest"], 1.0)  # the last frame is bent (by 3.4)
 
 
 def test_nway_weights_are_keyframable_and_match_the_core(blender):
@@ -101,7 +101,8 @@ def test_cli_morph_bakes_both_ways(blender, tmp_path):
     assert out["nway_start"] == 1.0 and nway.shape[0] == 2
     for frame in nway:
         np.testing.assert_allclose(frame, out["nway_core"], atol=F32_TOL * scale)
-    assert np.abs(np.array(out["nway_core"]) - out["rest"]).max() > 0.2  # half bent
+    # Half of the 150 deg bend moves the bar's free end by 2.3: not the rest shape.
+    assert_moved(nway[0], out["rest"], 1.0)
 
 
 def test_refusals_report_and_change_nothing(blender, tmp_path):
