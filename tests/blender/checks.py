@@ -15,8 +15,10 @@ def assert_refused(case, phrase, name=""):
     assert phrase in msg, (name, msg)
 
 
-def assert_moved(moved, rest, at_least):
-    """Some vertex of `moved` is at least `at_least` away from `rest`: a test that compares
-    the add-on with itself must compare something that moved."""
-    shift = float(np.abs(np.asarray(moved) - np.asarray(rest)).max())
-    assert shift > at_least, "moved only {:.3g} from the shape it is compared with (needs > {})".format(shift, at_least)
+def assert_moved(moved, reference, at_least):
+    """Some coordinate of `moved` is more than `at_least` away from `reference` (the rest
+    shape, or an earlier frame): a test that compares the add-on with itself must compare
+    something that moved."""
+    shift = float(np.abs(np.asarray(moved) - np.asarray(reference)).max())
+    assert shift > at_least, "moved only {:.3g} from the reference shape (needs > {})".format(
+        shift, at_least)

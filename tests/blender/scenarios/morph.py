@@ -8,7 +8,7 @@ import bpy
 import numpy as np
 
 from scenarios import addon, scene
-from scenarios.scene import evaluated, run_op, select_only
+from scenarios.scene import evaluated, run_op, select_only, shape_key_names
 
 
 def make_bar(name="Bar", bend_deg=150.0, cuts=10):
@@ -189,19 +189,14 @@ def cli_morph_bakes(src, out_cache, out_inb, out_nway, out_bad):
             "rest": X, "outputs": [os.path.isfile(p) for p in (out_cache, out_inb, out_nway)]}
 
 
-def keys_of(obj):
-    keys = obj.data.shape_keys
-    return [k.name for k in keys.key_blocks] if keys else []
-
-
 def refusals_change_nothing(library):
     out = {}
     obj, X, B = make_bar()
-    before = keys_of(obj)
+    before = shape_key_names(obj)
     for name, (src, tgt) in {"missing": ("Basis", "Nope"), "same": ("Bend", "Bend"),
                              "unset": ("Basis", "")}.items():
         ret, msg = bind(obj, src, tgt)
-        out[name] = {"ret": ret, "msg": msg, "keys": keys_of(obj),
+        out[name] = {"ret": ret, "msg": msg, "keys": shape_key_names(obj),
                      "bound": obj.logexp_morph.bound}
     out["before"] = before
 
@@ -227,7 +222,8 @@ def refusals_change_nothing(library):
     flat.logexp_morph.factor = 0.5
     bpy.ops.logexp.morph_bind()  # rebinding replaces the old binding
     out["zero_area"] = {"ret": ret, "notes": first_notes, "again": addon.morph_live.notes(flat),
-                        "keys": keys_of(flat), "finite": bool(np.isfinite(evaluated(flat)).all())}
+                        "keys": shape_key_names(flat),
+                        "finite": bool(np.isfinite(evaluated(flat)).all())}
 
     # Topology changed after Bind: detected, the mesh is left alone, Bake refuses.
     select_only(obj)

@@ -8,16 +8,13 @@ import numpy as np
 
 from scenarios import addon, scene
 from scenarios.scene import evaluated, make_cube_object, make_grid_object
+from scenarios.scene import shape_key_names
 
 
 def ok(op, **kw):
     """True when `op` finished, else the message it was refused with (or False)."""
     ret, msg = scene.run_op(op, **kw)
     return True if ret == ["FINISHED"] else (msg or False)
-
-
-def keys(obj):
-    return [k.name for k in obj.data.shape_keys.key_blocks] if obj.data.shape_keys else []
 
 
 def list_buttons(obj, out):
@@ -51,10 +48,10 @@ def morph_unbind(obj, out):
     s = obj.logexp_morph
     s.source_key, s.target_key = "Basis", "Bend"
     out["morph_bind"] = ok(bpy.ops.logexp.morph_bind)
-    out["morph_bound_keys"] = keys(obj)
+    out["morph_bound_keys"] = shape_key_names(obj)
     out["target_muted"] = obj.data.shape_keys.key_blocks["Bend"].mute
     out["morph_unbind"] = ok(bpy.ops.logexp.morph_unbind)
-    out["morph_keys_after"] = keys(obj)
+    out["morph_keys_after"] = shape_key_names(obj)
     out["target_unmuted"] = not obj.data.shape_keys.key_blocks["Bend"].mute
     out["morph_unbind_poll"] = bpy.ops.logexp.morph_unbind.poll()
 
@@ -76,7 +73,7 @@ def edit_apply_and_unbind(out):
     scene.refresh()
     live = evaluated(bar)
     out["edit_apply"] = ok(bpy.ops.logexp.edit_apply)
-    out["edit_keys"] = keys(bar)
+    out["edit_keys"] = shape_key_names(bar)
     applied = bar.data.shape_keys.key_blocks["LogExp Edit Applied"]
     applied_positions = addon.bridge.shape_key_positions(applied)
     out["applied_matches_live"] = float(np.abs(applied_positions - live).max())
@@ -85,7 +82,7 @@ def edit_apply_and_unbind(out):
     out["edit_bind_again"] = ok(bpy.ops.logexp.edit_bind)
     applied.value = 0.0
     out["edit_unbind"] = ok(bpy.ops.logexp.edit_unbind)
-    out["edit_keys_after_unbind"] = keys(bar)
+    out["edit_keys_after_unbind"] = shape_key_names(bar)
     out["edit_rest_after_unbind"] = float(np.abs(evaluated(bar) - X).max())
 
 
@@ -96,14 +93,14 @@ def cage_apply_and_unbind(out):
     scene.select_only(ball)
     ball.logexp_cage.cage = cage
     out["cage_bind"] = ok(bpy.ops.logexp.cage_bind)
-    out["cage_bound_keys"] = keys(ball)
+    out["cage_bound_keys"] = shape_key_names(ball)
     out["cage_unbind"] = ok(bpy.ops.logexp.cage_unbind)
-    out["cage_keys_after_unbind"] = keys(ball)
+    out["cage_keys_after_unbind"] = shape_key_names(ball)
     out["cage_bind_again"] = ok(bpy.ops.logexp.cage_bind)
     cage.location.x = 0.5
     scene.refresh()
     out["cage_apply"] = ok(bpy.ops.logexp.cage_apply)
-    out["cage_keys_after_apply"] = keys(ball)
+    out["cage_keys_after_apply"] = shape_key_names(ball)
     out["cage_applied_shift"] = float(np.mean(evaluated(ball)[:, 0]))
 
 

@@ -117,6 +117,11 @@ def refresh(obj=None):
     bpy.context.view_layer.update()
 
 
+def shape_key_names(obj):
+    keys = obj.data.shape_keys
+    return [k.name for k in keys.key_blocks] if keys else []
+
+
 def run_op(op, **kw):
     """(sorted return set, error message): a refusal raises RuntimeError in background mode."""
     try:
