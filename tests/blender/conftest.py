@@ -1,4 +1,6 @@
-"""Fixtures for tests that run Blender (the bpy module) in subprocesses; see harness.py."""
+"""Fixtures for tests that run Blender (the bpy module) in subprocesses; see harness.py.
+
+The scenarios/ folder holds no test_*.py files: pytest never collects or imports it."""
 
 from __future__ import annotations
 
@@ -34,8 +36,9 @@ def extension_zip() -> str:
 def blender(extension_zip, tmp_path_factory) -> harness.Blender:
     """The extension installed from its zip into a private BLENDER_USER_RESOURCES.
 
-    `blender.run(code, timeout=300, **params)` runs code in a fresh bpy process with the add-on
-    enabled and returns its `result` dict; `blender.python`, `blender.user_resources`,
+    `blender.run("module.function", timeout=300, **params)` calls that scenario of
+    scenarios/<module>.py in a fresh bpy process with the add-on enabled and returns the dict
+    it returns; `blender.python`, `blender.user_resources`,
     `blender.extension_dir` and `blender.site_packages()` are there for tests that need them.
     """
     if importlib.util.find_spec("bpy") is None:
