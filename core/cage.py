@@ -19,14 +19,26 @@ continuations of all faces are blended with the mean value face weights below, w
 1 for the face a point is about to cross. The result is continuous across the cage.
 
 ``"logexp"``: log-exp blending of the cage faces' affine maps (after Kaji's cage deformers
-and Liu and Anjyo 2015). Per cage face j, ``A_j = E'_j E_j^-1`` from the fourth-vertex frames
-(``mesh.frames``) and ``b_j`` such that the face centroid maps onto the deformed centroid,
-both about the rest cage centroid o. A point moves by
+and Liu and Anjyo 2015). Each cage face j spans a tetrahedron with an apex r_j just behind
+it, and the apex is carried by the mean value coordinates of its rest position:
+``r'_j = sum_i mvc_i(r_j) v'_i``. ``A_j = E'_j E_j^-1`` with ``E = [v1 - v0, v2 - v0, r - v0]``
+maps the rest tetrahedron exactly onto the deformed one. The columns are differences of
+points that all move by any affine map of the cage (mean value coordinates have linear
+precision), so when the whole cage moves by ``x -> M x + t`` every face's map is exactly M.
+(Sumner's fourth-vertex frame is not: its normal moves by M^-T, so a stretched cage was
+not reproduced; see ALGORITHMS.md section 7.) The normal column is the mean value
+deformation's derivative across the face, averaged over the apex depth, so the face maps
+follow the mean value deformation near the cage. ``b_j`` maps the face centroid onto the
+deformed centroid, both about the rest cage's area-weighted surface centroid o; under an
+affine move of the cage ``b_j = M o + t - o`` for every face, so the blend below returns
+the map itself. A point moves by
 ``x' = o + exp(rho X) exp(kappa s I + tau Y0) (x - o) + b`` where ``(X, s I + Y0, b)`` are the
 blended parameters ``sum_j w_j psi(A_j, b_j)`` (Kaji and Ochiai's parametrization, X as a
 rotation vector, s = tr(Y) / 3 the scale and Y0 the traceless stretch) and rho, kappa, tau are
 the rotation, scale and stretch strengths (global factors, or per cage vertex / face, blended
-with the same weights w_j).
+with the same weights w_j). At strengths 1 an affine move of the cage (det > 0) moves every
+point by that map; a similarity of the cage moves the points by a similarity at any
+strengths.
 
 Log-exp weights
 ---------------
@@ -53,8 +65,8 @@ but not through cage corners: seen from outside a corner the faces' shares diffe
 seen from inside, and the blended face maps disagree away from their own faces. (Mean value
 and Green deformations are continuous through the whole cage.)
 
-A face whose deformed triangle collapses, or turns inside out (the point just behind it at
-rest, carried by mean value coordinates, is no longer behind it), has no usable map: points
+A face whose deformed triangle collapses, or turns inside out (its apex is no longer behind
+it: det A_j <= 0), has no usable map: points
 that depend on such faces are blended to their mean value position, and
 ``CagePlan.last_warnings`` says how many.
 """
@@ -70,9 +82,10 @@ from .threads import count as thread_count, map_chunks, pool as thread_pool
 METHODS = ("mvc", "green", "logexp")
 DEFAULT_CHUNK = 256
 DEFAULT_CUTOFF = (0.05, 0.15)
-# Offset of the reference point behind each face for the inversion test, relative to the
-# square root of the face's doubled area.
-_REFERENCE_DEPTH = 0.05
+# Depth of each face's apex behind it, relative to the square root of the face's doubled
+# area: deep enough that the normal column is well conditioned, shallow enough to stay
+# inside thin parts of a cage.
+_APEX_DEPTH = 0.05
 # Unit-scale distance inside the cage at which log-exp face shares of points on the cage are
 # taken (their limit along the inward normal).
 _ON_CAGE_OFFSET = 1e-9
@@ -375,18 +388,20 @@ class LogExpPlan(CagePlan):
     strengths = ("rotation", "scale", "stretch")
 
     def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
-                 face_weights, fallback_weights, reference_weights, defaults):
+                 face_weights, fallback_weights, apex_weights, defaults):
         """face_weights: CSR row blocks or a dense (n, nf) array (``_store_face_weights``);
         fallback_weights: (n, nv) mean value weights for points near unusable faces;
-        reference_weights: (nf, nv) mean value weights of a point just behind each face;
+        apex_weights: (nf, nv) mean value weights of each face's apex (a point just behind
+        it);
         defaults: strengths given to ``bind``."""
         super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
         V, F = cage_vertices, cage_faces
         self._face_weights = face_weights
         self._fallback_weights = fallback_weights
-        self._reference_weights = reference_weights
+        self._apex_weights = apex_weights
         self._defaults = dict(defaults)
-        self._rest_frames_inv = _checks.inv(mesh.frames(V, F))
+        # The rest apexes as their own mean value images, so the rest pose maps to I exactly.
+        self._rest_frames_inv = _checks.inv(_tetrahedron_frames(V, F, apex_weights @ V))
         self._rest_areas = mesh.face_areas(V, F)
         self._rest_centroids = V[F].mean(axis=1)
         self._origin = self._rest_areas @ self._rest_centroids / self._rest_areas.sum()
@@ -448,17 +463,16 @@ class LogExpPlan(CagePlan):
         return 1.0, arr
 
     def _face_maps(self, V):
-        """Linear parts (nf, 3, 3), translations about o (nf, 3) and the usable-face mask."""
+        """Linear parts (nf, 3, 3), translations about o (nf, 3) and the usable-face mask.
+
+        A face is unusable when its triangle collapsed or its apex is no longer behind it
+        (det A <= 0: the face turned inside out)."""
         F = self.faces
-        E = mesh.frames(V, F)
-        A = E @ self._rest_frames_inv
+        A = _tetrahedron_frames(V, F, self._apex_weights @ V) @ self._rest_frames_inv
         area = mesh.face_areas(V, F)
         centroid = V[F].mean(axis=1)
         collapsed = area <= _COLLAPSE * self._rest_areas
-        reference = self._reference_weights @ V
-        normal = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-        behind = np.einsum("ij,ij->i", normal, reference - centroid) < 0
-        usable = ~collapsed & behind & (_checks.det(A) > 0)
+        usable = ~collapsed & (_checks.det(A) > 0)
         b = (centroid - self._origin) - np.einsum("fij,fj->fi", A, self._rest_centroids
                                                    - self._origin)
         return A, b, usable
@@ -661,7 +675,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
         weights = {
             "face_weights": _stored_face_weights([blocks[s] for s in sorted(blocks)], threads),
             "fallback_weights": WF,
-            "reference_weights": _reference_weights(geo, V, F, center, size),
+            "apex_weights": _apex_weights(geo, V, F, center, size),
             "defaults": {k: v for k, v in options.items() if k in LogExpPlan.strengths}}
 
     n_out = int(np.count_nonzero(~inside))
@@ -704,14 +718,30 @@ def _stored_face_weights(blocks, workers):
     return parts
 
 
-def _reference_weights(geo, V, F, center, size):
-    """Mean value weights (nf, nv) of a point just behind each face, for the inversion test."""
-    areas = mesh.face_areas(V, F)
-    depth = _REFERENCE_DEPTH * np.sqrt(2.0 * areas)
-    reference = V[F].mean(axis=1) - depth[:, None] * mesh.face_normals(V, F)
-    ref_w, _, _, _ = _mvc_chunk(geo, (reference - center) / size, vertices=True,
-                                shares=False)
-    return ref_w.T
+def _apex_weights(geo, V, F, center, size):
+    """Mean value weights (nf, nv) of each face's apex: a point behind the face centroid at
+    ``_APEX_DEPTH`` times the square root of its doubled area, brought nearer to the face
+    where it would leave the cage (a thin part of it)."""
+    depth = _APEX_DEPTH * np.sqrt(2.0 * mesh.face_areas(V, F))
+    centroid = V[F].mean(axis=1)
+    inward = -mesh.face_normals(V, F)
+    weights = np.empty((len(F), len(V)))
+    todo = np.arange(len(F))
+    for _ in range(8):
+        apex = centroid[todo] + depth[todo, None] * inward[todo]
+        w, _, inside, _ = _mvc_chunk(geo, (apex - center) / size, vertices=True, shares=False)
+        weights[todo] = w.T
+        todo = todo[~inside]
+        if not len(todo):
+            break
+        depth[todo] *= 0.25
+    return weights
+
+
+def _tetrahedron_frames(V, F, apex):
+    """Frames ``[v1 - v0, v2 - v0, apex - v0]`` (nf, 3, 3) of each face with its apex."""
+    v0 = V[F[:, 0]]
+    return np.stack([V[F[:, 1]] - v0, V[F[:, 2]] - v0, apex - v0], axis=2)
 
 
 _PLANS = {"mvc": MeanValuePlan, "green": GreenPlan, "logexp": LogExpPlan}

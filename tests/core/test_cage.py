@@ -349,6 +349,122 @@ def test_logexp_similarity_is_reproduced(bindings, rng):
     assert rel_err(out, POINTS @ L.T + t) <= SHAPE_TOL
 
 
+def random_affine(rng, stretch=2.0):
+    """A random affine map with det > 0 that is far from a similarity: singular values
+    spread by the factor ``stretch`` on each side of 1, rotations on either side."""
+    sigma = np.array([stretch, 1.0, 1.0 / stretch]) * rng.uniform(0.7, 1.4)
+    A = random_orthogonal(rng, (), 3) @ np.diag(sigma) @ random_orthogonal(rng, (), 3).T
+    return A, rng.normal(size=3) * 2.0
+
+
+def column_cage():
+    """A tall box cage 1 x 1 x 3 (192 faces) around a squashed icosphere of 642 points."""
+    V, F = box_cage(4, (0.5, 0.5, 1.5))
+    P, PF = icosphere(3)
+    return V, F, P * [0.4, 0.4, 1.3], PF
+
+
+def twist(V, degrees, height=1.5):
+    """Twist about z, 0 at z = -height and ``degrees`` at z = +height."""
+    a = np.radians(degrees) * (V[:, 2] + height) / (2.0 * height)
+    c, s = np.cos(a), np.sin(a)
+    return np.stack([c * V[:, 0] - s * V[:, 1], s * V[:, 0] + c * V[:, 1], V[:, 2]], axis=1)
+
+
+def arc(V, degrees, height=1.5):
+    """Bend a column along z into a circular arc of total turn ``degrees`` (axis lengths
+    are kept along the centre line)."""
+    theta = np.radians(degrees) * (V[:, 2] + height) / (2.0 * height)
+    R = 2.0 * height / np.radians(degrees)
+    r = R - V[:, 0]
+    return np.stack([R - r * np.cos(theta), V[:, 1], r * np.sin(theta) - height], axis=1)
+
+
+def generated_cages():
+    """(name, cage V, cage F, points inside): a box, an icosphere, a tall column and the
+    column bent into a half circle (non-convex: face planes cut through the inside)."""
+    V, F, P, _ = column_cage()
+    SV, SF = icosphere(1)
+    return [("box", CAGE_V, CAGE_F, POINTS), ("sphere", 1.2 * SV, SF, 0.9 * POINTS),
+            ("column", V, F, P), ("arc", arc(V, 180.0), F, arc(P, 180.0))]
+
+
+@pytest.mark.parametrize("case", generated_cages(), ids=lambda c: c[0])
+def test_logexp_affine_map_moves_points_by_that_map(case, rng):
+    """The issue's requirement: strengths 1, any affine map with det > 0 (a stretch x1.5 in x
+    and /1.5 in z, then random ones spread x2 both ways, some turning past 180 degrees), every
+    point within 1e-9 of the cage size of where the map takes it."""
+    _, V, F, P = case
+    b = cage.bind(P, V, F, "logexp")
+    maps = [(np.diag([1.5, 1.0, 1.0 / 1.5]), np.zeros(3))]
+    maps += [random_affine(rng) for _ in range(6)]
+    R = so3.exp(np.radians(200.0) * np.array([0.6, 0.0, 0.8]))
+    maps.append((R @ np.diag([1.5, 1.0, 0.7]), np.array([1.0, -2.0, 0.5])))
+    for A, t in maps:
+        assert np.linalg.det(A) > 0
+        out = b.evaluate(V @ A.T + t)
+        assert rel_err(out, P @ A.T + t) <= EXACT_RTOL
+        assert b.last_warnings == []
+
+
+def similarity_residual(P, Q):
+    """Relative residual of the best similarity taking P onto Q (Umeyama's closed form)."""
+    p, q = P - P.mean(axis=0), Q - Q.mean(axis=0)
+    U, sigma, Wt = np.linalg.svd(q.T @ p)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Wt))])
+    R = U @ D @ Wt
+    s = np.trace(np.diag(sigma) @ D) / np.sum(p * p)
+    return np.abs(q - s * p @ R.T).max() / np.linalg.norm(np.ptp(Q, axis=0))
+
+
+@pytest.mark.parametrize("strengths", [
+    {}, {"rotation": 0.0}, {"scale": 0.0}, {"stretch": 0.0}, {"rotation": 0.5, "scale": 2.0},
+    {"rotation": 0.0, "scale": 0.0, "stretch": 0.0}, {"rotation": 1.5, "stretch": 0.3}])
+def test_logexp_similarity_moves_points_by_a_similarity_at_any_strengths(strengths, rng):
+    """A similarity of the cage (scale 1.6, a turn, a shift) with global strengths: the points
+    move by a similarity, the one the strengths describe (rotation^rho, scale^kappa)."""
+    b = cage.bind(POINTS, CAGE_V, CAGE_F, "logexp")
+    axis = rng.normal(size=3)
+    omega = np.radians(130.0) * axis / np.linalg.norm(axis)
+    t = rng.normal(size=3)
+    out = b.evaluate(1.6 * CAGE_V @ so3.exp(omega).T + t, **strengths)
+    assert similarity_residual(POINTS, out) <= EXACT_RTOL
+    rho, kappa = strengths.get("rotation", 1.0), strengths.get("scale", 1.0)
+    L = 1.6 ** kappa * so3.exp(rho * omega)
+    expected = (POINTS - POINTS.mean(axis=0)) @ L.T
+    assert rel_err(out - out.mean(axis=0), expected) <= EXACT_RTOL
+
+
+@pytest.mark.parametrize("degrees", [90.0, 180.0])
+def test_logexp_twisted_column_keeps_its_volume(degrees):
+    """Twisting a column cage: log-exp blends the faces' rotations, so the mesh inside keeps
+    its volume within 6 % (measured: 0.98 at 90 degrees, 0.95 at 180), where mean value
+    coordinates, which blend positions, lose 13 % and 43 %; no triangle turns over."""
+    V, F, P, PF = column_cage()
+    rest = mesh.volume(P, PF)
+    Vd = twist(V, degrees)
+    out = cage.bind(P, V, F, "logexp").evaluate(Vd)
+    mvc = cage.bind(P, V, F, "mvc").evaluate(Vd)
+    ratio = mesh.volume(out, PF) / rest
+    assert abs(ratio - 1.0) <= 0.06
+    assert abs(ratio - 1.0) < abs(mesh.volume(mvc, PF) / rest - 1.0)
+    turned = np.einsum("ij,ij->i", mesh.face_normals(out, PF), mesh.face_normals(mvc, PF))
+    assert turned.min() > 0
+
+
+@pytest.mark.parametrize("degrees", [90.0, 180.0])
+def test_logexp_bent_column_follows_the_cage_like_mean_value(degrees):
+    """Bending a column cage into an arc: log-exp stays within 5 % of the size of the mean
+    value result (measured 1.3 % and 4.8 %) and its volume within 0.05 of mean value's."""
+    V, F, P, PF = column_cage()
+    Vd = arc(V, degrees)
+    out = cage.bind(P, V, F, "logexp").evaluate(Vd)
+    mvc = cage.bind(P, V, F, "mvc").evaluate(Vd)
+    assert rel_err(out, mvc) <= 0.05
+    rest = mesh.volume(P, PF)
+    assert abs(mesh.volume(out, PF) - mesh.volume(mvc, PF)) / rest <= 0.05
+
+
 def test_logexp_weights_are_a_local_partition_of_unity(bindings):
     W = bindings["logexp"].face_weights
     assert W.shape == (len(POINTS), len(CAGE_F))

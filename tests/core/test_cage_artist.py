@@ -1,0 +1,53 @@
+"""core.cage on an artist cage: the Cyberware horse (48,485 vertices) in its 51-vertex cage,
+with the cage's 4 artist deformations (../shared/data/cage-horse.npz, from Ju, Schaefer and
+Warren 2005). The data is not part of the repository: these tests are skipped without it."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core import cage, mesh
+from test_cage import EXACT_RTOL, random_affine, rel_err
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "cage-horse.npz"
+# The issue's goal: log-exp volume within 0.1 of mean value's on each artist deformation
+# (measured 0.001, 0.004, 0.010, 0.069).
+VOLUME_GAP = 0.1
+
+
+@pytest.fixture(scope="module")
+def horse():
+    if not DATA.exists():
+        pytest.skip(f"{DATA} is missing (shared data for development, not in the repository)")
+    d = np.load(DATA)
+    return {k: d[k].astype(np.int64 if k in ("F", "CF") else np.float64) for k in d.files}
+
+
+@pytest.fixture(scope="module")
+def bound(horse):
+    return {m: cage.bind(horse["V"], horse["CV"], horse["CF"], m) for m in ("mvc", "logexp")}
+
+
+def test_horse_is_inside_its_cage(bound):
+    assert not bound["logexp"].outside.any()
+    assert bound["logexp"].warnings == []
+
+
+def test_logexp_random_affine_maps_of_the_artist_cage(horse, bound, rng):
+    b = bound["logexp"]
+    for _ in range(4):
+        A, t = random_affine(rng)
+        out = b.evaluate(horse["CV"] @ A.T + t)
+        assert rel_err(out, horse["V"] @ A.T + t) <= EXACT_RTOL
+
+
+@pytest.mark.parametrize("pose", range(4))
+def test_logexp_volume_is_near_mean_value_on_artist_deformations(horse, bound, pose):
+    rest = mesh.volume(horse["V"], horse["F"])
+    cage_pose = horse["D"][pose]
+    bound["logexp"].reset_tracking()
+    logexp = mesh.volume(bound["logexp"].evaluate(cage_pose), horse["F"]) / rest
+    mvc = mesh.volume(bound["mvc"].evaluate(cage_pose), horse["F"]) / rest
+    assert bound["logexp"].last_warnings == []
+    assert abs(logexp - mvc) <= VOLUME_GAP, (logexp, mvc)
