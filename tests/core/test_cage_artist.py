@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core import cage, mesh
+from core import cage, cage_make, mesh
 from test_cage import EXACT_RTOL, random_affine, rel_err
 
 DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "cage-horse.npz"
@@ -51,3 +51,17 @@ def test_logexp_volume_is_near_mean_value_on_artist_deformations(horse, bound, p
     mvc = mesh.volume(bound["mvc"].evaluate(cage_pose), horse["F"]) / rest
     assert bound["logexp"].last_warnings == []
     assert abs(logexp - mvc) <= VOLUME_GAP, (logexp, mvc)
+
+
+def test_make_cage_around_the_horse_encloses_it_and_binds(horse):
+    """Make Cage on the horse (thin legs close together): closed, manifold, every vertex
+    inside (mean value inside test of bind), and an affine move of it is reproduced."""
+    V = horse["V"]
+    CV, CF = cage_make.enclosing_cage(V, horse["F"])
+    _, _, notes = cage._check_cage(CV, CF)
+    assert notes == [] and cage_make.self_intersections(CV, CF) == 0
+    assert cage_make.clearance(CV, CF, V).min() > 0
+    b = cage.bind(V[::8], CV, CF, "logexp")
+    assert not b.outside.any()
+    A = np.diag([1.5, 1.0, 1.0 / 1.5])
+    assert rel_err(b.evaluate(CV @ A.T), V[::8] @ A.T) <= EXACT_RTOL
