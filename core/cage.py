@@ -102,6 +102,16 @@ _POINT_BLOCK = 16384
 # a fine mesh.
 _SPARSE_DENSITY = 0.5
 
+# What each method does with points outside the cage (the bind warning says it).
+_OUTSIDE = {
+    "mvc": "mean value coordinates extrapolate them (affine moves of the cage still move "
+           "them exactly, other edits less smoothly the farther out they are)",
+    "green": "Green coordinates continue through the nearest faces to them (continuous "
+             "across the cage; similarities are still reproduced)",
+    "logexp": "log-exp blends the face maps seen from outside for them (continuous across "
+              "faces but not across cage corners; affine moves are still reproduced)",
+}
+
 _BIND_OPTIONS = {
     "mvc": (),
     "green": (),
@@ -685,10 +695,15 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             "mesh and bind again"
         )
     if n_out:
-        notes.append(
-            f"{n_out} of {n} point(s) lie outside the cage; they follow it by extrapolation"
-        )
+        notes.append(outside_warning(method, n_out, n))
     return _PLANS[method](X.copy(), V.copy(), F, inside, on_cage, notes, **weights)
+
+
+def outside_warning(method, n_outside, n):
+    """The bind warning for ``n_outside`` of ``n`` points outside the cage: how many, what
+    ``method`` does with them, what to change."""
+    return (f"{n_outside} of {n} point(s) lie outside the cage; {_OUTSIDE[method]}; enlarge "
+            "the cage (or make one with Make Cage) to enclose them")
 
 
 def _stored_face_weights(blocks, workers):

@@ -83,10 +83,16 @@ class Bind(OnActiveMesh):
         except ValueError as err:
             return cancel(self, err)
         runtime.bind(context, obj, plan)
-        notes = "; ".join(getattr(plan, "warnings", []))
-        self.report({"WARNING"} if notes else {"INFO"},
-                    self.bound_message(obj) + (f" ({notes})" if notes else ""))
+        for kind, message in self.bound_reports(obj, plan, getattr(plan, "warnings", [])):
+            self.report(kind, message)
         return {"FINISHED"}
+
+    def bound_reports(self, obj, plan, notes):
+        """(report type, message) pairs for a successful Bind: the bound message with the
+        plan's warnings."""
+        notes = "; ".join(notes)
+        return [({"WARNING"} if notes else {"INFO"},
+                 self.bound_message(obj) + (f" ({notes})" if notes else ""))]
 
 
 class Unbind(OnBoundMesh):

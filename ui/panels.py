@@ -61,7 +61,9 @@ def draw_bind(layout, runtime, obj):
     if message:
         layout.label(text=message, icon="ERROR")
     for note in runtime.notes(obj):
-        layout.label(text=note, icon="INFO")
+        # A note is clauses joined by "; ": one line each, so a narrow panel keeps them.
+        for i, clause in enumerate(note.split("; ")):
+            layout.label(text=clause, icon="INFO" if i == 0 else "BLANK1")
 
 
 def draw_keep(layout, runtime, obj):
@@ -177,7 +179,9 @@ class LOGEXP_PT_cage(_MeshToolPanel, bpy.types.Panel):
         obj = context.active_object
         s = obj.logexp_cage
         col = split_column(self.layout)
-        col.prop(s, "cage")
+        row = col.row(align=True)
+        row.prop(s, "cage")
+        row.operator("logexp.cage_make", text="", icon="MESH_ICOSPHERE")
         col.prop(s, "method")
         if s.method == "LOGEXP":
             for name in STRENGTHS:

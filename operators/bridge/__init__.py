@@ -8,7 +8,7 @@ Everything crosses as numpy arrays: positions ``(n, 3)`` float64, triangles ``(m
 - ``keys``: shape keys (positions, result keys, mute, add, drivers);
 - ``groups``: vertex-group members and weights;
 - ``cache``: point-cache files and the Mesh Cache modifier;
-- ``objects``: matrices, rotation channels, library links, selection;
+- ``objects``: matrices, rotation channels, library links, selection, new mesh objects;
 - ``anim``: transform f-curves, sampling and keying transforms, keyed properties;
 - ``scene``: frames, render locking, depsgraph updates.
 
@@ -28,8 +28,8 @@ from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evalua
                    polygon_count, set_face_colors, set_vertex_positions, topology_signature,
                    topology_text, triangle_polygons, triangles, vertex_count,
                    vertex_positions)
-from .objects import (EULER_MODES, basis_matrix, euler_matrices, exists, is_linked,
-                      make_active, object_named, rotates_in_euler, rotation_euler,
+from .objects import (EULER_MODES, add_mesh_object, basis_matrix, euler_matrices, exists,
+                      is_linked, make_active, object_named, rotates_in_euler, rotation_euler,
                       select_only, select_pose_bone, world_matrix)
 from .scene import (changed_objects, kept_frame, lock_interface_for_render, mesh_objects,
                     set_frame, set_frame_range)

@@ -1,4 +1,5 @@
-"""Objects and pose bones: matrices, rotation channels, library links, selection."""
+"""Objects and pose bones: matrices, rotation channels, library links, selection, new
+objects."""
 
 import bpy
 import numpy as np
@@ -84,3 +85,23 @@ def make_active(view_layer, obj):
     if obj.name in view_layer.objects:
         view_layer.objects.active = obj
     return {"active_object": obj, "object": obj, "selected_objects": [obj]}
+
+
+def add_mesh_object(name, positions, triangles, like, wire=True):
+    """A new mesh object from ``(n, 3)`` positions and ``(m, 3)`` triangles, placed like the
+    object ``like`` (its world matrix, its collections), so its local coordinates are
+    ``like``'s; shown as a wireframe that does not render when ``wire``. Returns the object."""
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(np.asarray(positions, dtype=np.float64).tolist(), [],
+                     np.asarray(triangles, dtype=np.int64).tolist())
+    mesh.update()
+    obj = bpy.data.objects.new(name, mesh)
+    collections = list(like.users_collection) or [bpy.context.scene.collection]
+    for collection in collections:
+        collection.objects.link(obj)
+    bpy.context.view_layer.update()  # like's world matrix as the user now sees it
+    obj.matrix_world = like.matrix_world.copy()
+    if wire:
+        obj.display_type = "WIRE"
+        obj.hide_render = True
+    return obj

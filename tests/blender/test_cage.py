@@ -90,3 +90,48 @@ def test_logexp_bake_is_the_same_from_any_frame_and_group_weights_count(blender,
     assert out["baked"]["13"] == pytest.approx(out["played"]["13"], abs=1e-3)
     assert out["baked"]["25"] == pytest.approx(out["played"]["25"], abs=1e-3)
     assert out["moved_by_weights"] > 1e-3
+
+
+@pytest.mark.parametrize("method", ["MVC", "LOGEXP"])
+def test_make_cage_encloses_the_mesh_and_bind_follows_it(blender, method):
+    out = blender.run("cage.make_cage_then_bind", method=method)
+    assert out["made"][0] == ["FINISHED"], out["made"]
+    assert out["new_objects"] == ["Monkey Cage"] and out["cage"] == "Monkey Cage"
+    assert "press Bind" in out["printed"]
+    assert out["display"] == "WIRE" and out["same_matrix"]
+    assert out["active"] == "Monkey"  # Bind can follow at once
+    assert 0.9 * 150 <= out["n_faces"] <= 150
+    assert out["outside"] == 0  # every vertex inside (mean value inside test)
+    assert out["bound"][0] == ["FINISHED"], out["bound"]
+    assert not any("outside" in note for note in out["notes"])
+    rest = np.array(out["rest"])
+    size = bbox(rest)
+    np.testing.assert_allclose(out["unchanged"], rest, atol=F32_TOL * size)
+    # Stretching the cage object is an affine map of the cage: both methods reproduce it.
+    np.testing.assert_allclose(out["stretched"], out["expected"], atol=F32_TOL * size)
+    assert_moved(out["stretched"], rest, 0.1)
+
+
+def test_make_cage_refusals_report_and_change_nothing(blender):
+    out = blender.run("cage.make_cage_refusals")
+    assert_refused(out["bound"], "Unbind it before making a new cage")
+    assert out["bound_kept"]
+    assert_refused(out["empty"], "no vertices")
+    assert out["empty_cage"]
+    assert_refused(out["edit_mode"], "Edit Mode")
+    assert out["unchanged_objects"]
+
+
+@pytest.mark.parametrize("method, words", [("MVC", "mean value coordinates extrapolate"),
+                                           ("GREEN", "Green coordinates continue"),
+                                           ("LOGEXP", "log-exp blends the face maps")])
+def test_bind_reports_how_many_points_are_outside_and_what_happens(blender, method, words):
+    out = blender.run("cage.bind_reports_outside_points", method=method)
+    assert out["ret"][0] == ["FINISHED"], out["ret"]
+    n_out = out["core_outside"]
+    assert 0 < n_out < out["n"]
+    line = f"{n_out} of {out['n']} point(s) lie outside the cage"
+    warnings = [ln for ln in out["printed"].splitlines() if line in ln]
+    assert len(warnings) == 1 and words in warnings[0], out["printed"]
+    assert "Make Cage" in warnings[0]
+    assert any(line in note for note in out["notes"])  # the panel shows it too

@@ -9,5 +9,6 @@ def test_every_panel_draws_real_properties_and_operators(blender):
     assert out["panels"] == ["LOGEXP_PT_cage", "LOGEXP_PT_edit", "LOGEXP_PT_inbetween",
                              "LOGEXP_PT_morph"]
     for expected in ("logexp.morph_bind", "logexp.edit_bake", "logexp.cage_apply",
-                     "logexp.inbetween", "factor", "stretch_strength", "anchor_group"):
+                     "logexp.cage_make", "logexp.inbetween", "factor", "stretch_strength",
+                     "anchor_group"):
         assert expected in out["drawn"], expected

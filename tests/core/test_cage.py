@@ -583,13 +583,27 @@ def test_mvc_on_the_cage_are_the_cage_coordinates():
     assert np.count_nonzero(W[2]) == 1 and W[2].max() == 1.0
 
 
-@pytest.mark.parametrize("method", METHODS)
-def test_outside_points_are_counted_in_a_warning(method):
+@pytest.mark.parametrize("method, words", [("mvc", "mean value coordinates extrapolate"),
+                                           ("green", "Green coordinates continue"),
+                                           ("logexp", "log-exp blends the face maps")])
+def test_outside_points_are_counted_in_a_warning(method, words):
+    """The warning says how many, what the method does with them and what to change."""
     X = np.concatenate([POINTS, [[3.0, 0, 0], [0, 2.5, 0.3]]])
     b = cage.bind(X, CAGE_V, CAGE_F, method)
     assert b.outside.tolist() == [False] * len(POINTS) + [True, True]
-    assert any("2 of" in w and "outside" in w for w in b.warnings)
+    assert b.warnings == [cage.outside_warning(method, 2, len(X))]
+    assert f"2 of {len(X)} point(s) lie outside" in b.warnings[0]
+    assert words in b.warnings[0] and "enlarge the cage" in b.warnings[0]
     assert np.all(np.isfinite(b.evaluate(bend(CAGE_V))))
+
+
+def test_logexp_outside_points_keep_affine_precision(rng):
+    """What the log-exp outside warning promises: the faces' maps are all the affine map."""
+    X = np.concatenate([POINTS, 1.6 * SPHERE_V[:20]])
+    b = cage.bind(X, CAGE_V, CAGE_F, "logexp")
+    assert int(b.outside.sum()) == 20
+    A, t = random_affine(rng)
+    assert rel_err(b.evaluate(CAGE_V @ A.T + t), X @ A.T + t) <= EXACT_RTOL
 
 
 def test_inverted_cage_face_gives_finite_result_and_count():

@@ -214,3 +214,80 @@ def spin_bake_from_any_frame_and_group_weights(path):
     baked = bake(ball, (1, 25), "//spin.pc2")
     return {"ret": ret, "msg": msg, "played": played, "baked": angles((13, 25)), "bake": baked,
             "moved_by_weights": float(np.abs(after - before).max())}
+
+
+def make_cage_then_bind(method):
+    """Make Cage around a Suzanne (open eye holes, separate parts), then Bind to it and
+    stretch the cage object: the mesh follows."""
+    bpy.ops.mesh.primitive_monkey_add()
+    monkey = bpy.context.active_object
+    monkey.name = "Monkey"
+    monkey.location = (0.5, -0.2, 0.3)
+    monkey.rotation_euler = (0.3, 0.0, 0.7)
+    select_only(monkey)
+    scene.refresh()
+    s = monkey.logexp_cage
+    s.method = method
+    before = sorted(o.name for o in bpy.data.objects)
+    made, printed = scene.run_op_printed(bpy.ops.logexp.cage_make, faces=150)
+    cage = s.cage
+    rest = addon.bridge.vertex_positions(monkey.data)
+    V, F = cage_now(monkey)
+    # Inside every vertex: the core's mean value inside test, independent of Make Cage.
+    probe = addon.core_cage.bind(rest, V, F, method="mvc")
+    bound, bind_printed = scene.run_op_printed(bpy.ops.logexp.cage_bind)
+    unchanged = evaluated(monkey)
+    same_matrix = bool(np.allclose(np.array(cage.matrix_world), np.array(monkey.matrix_world),
+                                   atol=1e-6))
+    cage.scale = (1.5, 1.0, 1.0 / 1.5)  # in the cage's own frame: an affine map of the cage
+    scene.refresh()
+    V1, _ = cage_now(monkey)
+    return {"made": made, "printed": printed, "bound": bound, "bind_printed": bind_printed,
+            "new_objects": sorted(set(o.name for o in bpy.data.objects) - set(before)),
+            "cage": cage.name if cage else "", "display": cage.display_type,
+            "active": bpy.context.view_layer.objects.active.name,
+            "same_matrix": same_matrix,
+            "n_faces": len(F), "outside": int(probe.outside.sum()),
+            "notes": addon.cage_live.runtime.notes(monkey),
+            "rest": rest, "unchanged": unchanged, "stretched": evaluated(monkey),
+            "expected": probe.evaluate(V1)}
+
+
+def make_cage_refusals():
+    """Make Cage refuses a bound mesh, a mesh without vertices and Edit Mode, creating
+    nothing and keeping the chosen cage."""
+    result = {}
+    ball, cage = make_scene("MVC")
+    bind()
+    names = sorted(o.name for o in bpy.data.objects)
+    result["bound"] = scene.run_op(bpy.ops.logexp.cage_make)
+    result["bound_kept"] = ball.logexp_cage.cage == cage and ball.logexp_cage.bound
+    empty = bpy.data.objects.new("Empty Mesh", bpy.data.meshes.new("Empty Mesh"))
+    bpy.context.scene.collection.objects.link(empty)
+    select_only(empty)
+    names.append(empty.name)
+    result["empty"] = scene.run_op(bpy.ops.logexp.cage_make)
+    result["empty_cage"] = empty.logexp_cage.cage is None
+    select_only(cage)
+    bpy.ops.object.mode_set(mode="EDIT")
+    result["edit_mode"] = scene.run_op(bpy.ops.logexp.cage_make)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    result["unchanged_objects"] = sorted(o.name for o in bpy.data.objects) == sorted(names)
+    return result
+
+
+def bind_reports_outside_points(method):
+    """A cage squeezed in x leaves the ball's sides outside: Bind still binds, and says how
+    many vertices are outside and what the method does with them."""
+    ball, cage = make_scene(method)
+    for v in cage.data.vertices:
+        v.co.x *= 0.5
+    cage.data.update()
+    scene.refresh()
+    rest = addon.bridge.vertex_positions(ball.data)
+    V, F = cage_now(ball)
+    core = addon.core_cage.bind(rest, V, F, method=method.lower())
+    ret, printed = scene.run_op_printed(bpy.ops.logexp.cage_bind)
+    return {"ret": ret, "printed": printed, "n": len(rest),
+            "core_outside": int(core.outside.sum()),
+            "notes": addon.cage_live.runtime.notes(ball)}

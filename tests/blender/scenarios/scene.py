@@ -2,6 +2,8 @@
 
 import math
 import os
+import sys
+import tempfile
 
 import bmesh
 import bpy
@@ -195,3 +197,24 @@ def mesh_cache_frames(obj):
     mod = next(m for m in obj.modifiers if m.type == "MESH_CACHE")
     frames, start, _ = addon.pointcache.read_pc2(bpy.path.abspath(mod.filepath))
     return frames, start
+
+
+def run_op_printed(op, **kw):
+    """``run_op`` plus what Blender printed meanwhile (``(ret, msg), text``): in background
+    mode an operator's INFO and WARNING reports go to the console, not to an exception."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    with tempfile.TemporaryFile() as tmp:
+        saved = [os.dup(1), os.dup(2)]
+        os.dup2(tmp.fileno(), 1)
+        os.dup2(tmp.fileno(), 2)
+        try:
+            result = run_op(op, **kw)
+            for stream in (sys.stdout, sys.stderr):
+                stream.flush()
+        finally:
+            for fd, copy in zip((1, 2), saved):
+                os.dup2(copy, fd)
+                os.close(copy)
+        tmp.seek(0)
+        return result, tmp.read().decode("utf-8", errors="replace")
