@@ -21,6 +21,7 @@ INTERNALS = {
     "panels": "ui.panels",
     "core_morph": "core.morph",
     "core_cage": "core.cage",
+    "core_cage_make": "core.cage_make",
     "poisson": "core.poisson",
     "pointcache": "core.pointcache",
     "solve": "core.solve",

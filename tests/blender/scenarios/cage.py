@@ -1,6 +1,7 @@
 """Cage deformation: bind, live cage edits (object, Edit Mode, animation), bakes (test_cage.py)."""
 
 import math
+import time
 
 import addon_utils
 import bmesh
@@ -291,3 +292,20 @@ def bind_reports_outside_points(method):
     return {"ret": ret, "printed": printed, "n": len(rest),
             "core_outside": int(core.outside.sum()),
             "notes": addon.cage_live.runtime.notes(ball)}
+
+
+def make_cage_on_a_dense_mesh():
+    """Make Cage on a 100,100-vertex UV sphere squashed into an ellipsoid: how long the
+    operator takes (reading the mesh, building the cage, adding the object)."""
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, segments=402, ring_count=250)
+    obj = bpy.context.active_object
+    obj.scale = (1.6, 0.8, 0.5)
+    bpy.ops.object.transform_apply(scale=True)
+    select_only(obj)
+    start = time.perf_counter()
+    ret = run_op(bpy.ops.logexp.cage_make)
+    elapsed = time.perf_counter() - start
+    rest = addon.bridge.vertex_positions(obj.data)
+    V, F = cage_now(obj)
+    return {"ret": ret, "seconds": elapsed, "n": len(rest), "n_faces": len(F),
+            "clearance": float(addon.core_cage_make.clearance(V, F, rest).min())}
