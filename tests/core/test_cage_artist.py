@@ -7,10 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cage_meshes import random_affine, rel_err
 from core import cage, cage_make, mesh
-from test_cage import EXACT_RTOL, random_affine, rel_err
 
 DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "cage-horse.npz"
+# The requirement for affine precision: relative to the size of the moved points.
+AFFINE_RTOL = 1e-9
 # The goal: log-exp volume within 0.1 of mean value's on each artist deformation
 # (measured 0.001, 0.004, 0.010, 0.069).
 VOLUME_GAP = 0.1
@@ -39,7 +41,7 @@ def test_logexp_random_affine_maps_of_the_artist_cage(horse, bound, rng):
     for _ in range(4):
         A, t = random_affine(rng)
         out = b.evaluate(horse["CV"] @ A.T + t)
-        assert rel_err(out, horse["V"] @ A.T + t) <= EXACT_RTOL
+        assert rel_err(out, horse["V"] @ A.T + t) <= AFFINE_RTOL
 
 
 @pytest.mark.parametrize("pose", range(4))
@@ -64,4 +66,4 @@ def test_make_cage_around_the_horse_encloses_it_and_binds(horse):
     b = cage.bind(V[::8], CV, CF, "logexp")
     assert not b.outside.any()
     A = np.diag([1.5, 1.0, 1.0 / 1.5])
-    assert rel_err(b.evaluate(CV @ A.T), V[::8] @ A.T) <= EXACT_RTOL
+    assert rel_err(b.evaluate(CV @ A.T), V[::8] @ A.T) <= AFFINE_RTOL

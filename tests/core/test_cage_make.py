@@ -11,9 +11,11 @@ import igl
 import numpy as np
 import pytest
 
+from cage_meshes import icosphere, random_affine, rel_err
 from core import cage, cage_make, mesh
-from test_cage import EXACT_RTOL, icosphere, random_affine, rel_err
 
+# Affine precision of bindings to a made cage: the requirement.
+AFFINE_RTOL = 1e-9
 MARGIN = cage_make.DEFAULT_MARGIN
 # Vertices end at least margin / 2 inside the cage where the cage can grow that far; on
 # these shapes it always can (measured minimum: 0.63 of the margin).
@@ -88,7 +90,7 @@ def test_binding_to_the_made_cage_works_at_50k_vertices(creature_50k, rng):
         b = cage.bind(V, CV, CF, method)
         assert not b.outside.any() and b.warnings == []
         A, t = random_affine(rng)
-        assert rel_err(b.evaluate(CV @ A.T + t), V @ A.T + t) <= EXACT_RTOL
+        assert rel_err(b.evaluate(CV @ A.T + t), V @ A.T + t) <= AFFINE_RTOL
 
 
 def test_make_cage_on_100k_vertices_is_fast():
