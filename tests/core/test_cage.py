@@ -1,7 +1,8 @@
 """core.cage: mean value, Green and log-exp cage deformation (course section 30).
 
-Geometry: a box cage with a grid on each side (192 triangles) and an icosphere-like point set
-inside it. Oracles: the defining properties (linear precision, similarity reproduction,
+Geometry (cage_meshes.py): a box cage with a grid on each side (192 triangles) and an
+icosphere-like point set inside it; for log-exp's affine precision, twists and bends also an
+icosphere cage, a tall column and the column bent into a half circle (non-convex). Oracles: the defining properties (linear precision, similarity reproduction,
 rigidity), brute-force Gauss-Legendre quadrature of the defining integrals, and core.so3 /
 core.sym for the fast per-point exponentials."""
 
