@@ -2,9 +2,13 @@
 
 Oracle: scipy.linalg.polar (A = U P) for det A > 0; for det A < 0 the defining properties."""
 
+import itertools
+
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.optimize
+from scipy.spatial.transform import Rotation
 
 from core import polar
 from sampling import (
@@ -116,6 +120,89 @@ def test_mixed_sign_batch(rng):
     R, S = polar.decompose(A)
     check_factors(A, R, S, 3)
     assert np.all(np.linalg.eigvalsh(S[:4]) > 0)
+
+
+# --- nearest rotation when det A < 0 -----------------------------------------------------------
+#
+# With det A < 0 no proper rotation gives an SPD stretch, and A = R S, R proper, S symmetric has
+# several solutions (negate any one singular direction). The one users rely on is the rotation
+# nearest to A in the Frobenius norm: it negates the direction of the smallest singular value.
+
+
+def nearest_rotation_by_enumeration(A):
+    """argmin over proper rotations of |A - R|_F, found by trying every sign pattern D in
+    U D V^T with det +1 (the minimiser is among them) and keeping the closest one."""
+    U, _, Vt = np.linalg.svd(A)
+    n = A.shape[-1]
+    best, best_dist = None, np.inf
+    for signs in itertools.product([1.0, -1.0], repeat=n):
+        R = (U * np.array(signs)) @ Vt
+        if np.linalg.det(R) < 0:
+            continue
+        dist = np.linalg.norm(A - R)
+        if dist < best_dist:
+            best, best_dist = R, dist
+    return best
+
+
+def nearest_rotation_by_optimisation(A, rng, starts=6):
+    """The same minimiser found by scipy.optimize over rotation vectors, from random starts:
+    shares nothing with an SVD."""
+    def distance(omega):
+        return np.sum((A - Rotation.from_rotvec(omega).as_matrix()) ** 2)
+
+    results = [scipy.optimize.minimize(distance, rng.normal(size=3), method="BFGS",
+                                       options={"gtol": 1e-12})
+               for _ in range(starts)]
+    best = min(results, key=lambda r: r.fun)
+    return Rotation.from_rotvec(best.x).as_matrix()
+
+
+def test_nearest_rotation_of_a_mirrored_diagonal_by_hand():
+    # diag(2, 1, -0.5): the rotation nearest to it is the identity (|A - I|_F^2 = 3.25; negating
+    # the largest direction instead, diag(-1, 1, -1), is at 11.25); the stretch keeps the sign.
+    A = np.diag([2.0, 1.0, -0.5])
+    R, S = polar.decompose(A)
+    assert_close(R, np.eye(3), HAND_ATOL)
+    assert_close(S, A, HAND_ATOL)
+    R, sigma, V = polar.decompose_spectral(A)
+    assert_close(R, np.eye(3), HAND_ATOL)
+    # Documented: singular values in decreasing order, the smallest negated when det A < 0.
+    assert_close(sigma, np.array([2.0, 1.0, -0.5]), HAND_ATOL)
+    assert_close((V * sigma) @ V.T, A, HAND_ATOL)
+
+
+def test_nearest_rotation_of_a_mirrored_diagonal_2d():
+    A = np.diag([2.0, -0.5])
+    R, S = polar.decompose(A)
+    assert_close(R, np.eye(2), HAND_ATOL)
+    assert_close(S, A, HAND_ATOL)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+@shapes
+def test_rotation_is_the_nearest_one_when_det_is_negative(rng, n, shape):
+    A = random_gl(rng, shape, n, det_sign=-1.0)
+    expected = map_matrices(nearest_rotation_by_enumeration, A)
+    R, S = polar.decompose(A)
+    assert_close(R, expected, FACTOR_ATOL)
+    R2, sigma, V = polar.decompose_spectral(A)
+    assert_close(R2, expected, FACTOR_ATOL)
+    # The negated singular value is the smallest one, last, and the others stay positive.
+    magnitudes = np.abs(sigma)
+    assert np.all(np.diff(magnitudes, axis=-1) <= 0), "singular values not in decreasing order"
+    assert np.all(sigma[..., -1] < 0) and np.all(sigma[..., :-1] > 0)
+    assert_close(R2 @ (V * sigma[..., None, :]) @ np.swapaxes(V, -1, -2), A, ROUND_TRIP_ATOL)
+
+
+def test_rotation_is_the_nearest_one_by_optimisation(rng):
+    # BFGS on |A - exp(omega)|_F^2 converges to ~1e-8 in omega; the minimiser is isolated
+    # (condition of A <= 4, distinct singular values), so 1e-6 still tells the right rotation
+    # from any other sign choice, which is O(1) away.
+    A = random_gl(rng, (4,), 3, det_sign=-1.0)
+    R, _ = polar.decompose(A)
+    for a, r in zip(A, R):
+        assert_close(r, nearest_rotation_by_optimisation(a, rng), 1e-6)
 
 
 # --- bad input -------------------------------------------------------------------------------

@@ -30,6 +30,7 @@ from sampling import (
     scipy_rotvec_to_matrix,
     shape_id,
     twist_matrix,
+    unit_vectors,
 )
 
 # Products and inverses of O(1) rigid matrices: a few roundings per entry.
@@ -148,6 +149,45 @@ def test_log_rejects_a_bad_bottom_row(bottom):
 def test_log_rejects_a_reflection_block():
     T = rigid(np.diag([1.0, 1.0, -1.0]), [0.5, 0.0, 0.0])
     expect_value_error(se3.log, (T,))
+
+
+# --- log with a reference: the turn branch --------------------------------------------------
+
+# A branch pick is right or wrong by 2 pi: the branch offset inherits the rounding of the
+# principal log (~1e-15 on O(1) twists), so 1e-12 catches any wrong branch or a translation
+# that did not follow it.
+BRANCH_ATOL = 1e-12
+
+
+@pytest.mark.parametrize("spin, slide", [(1.5, [0.0, 0.0, 0.7]), (1.5, [0.4, -0.3, 0.2]),
+                                         (-1.5, [1.0, 2.0, -0.5]), (2.5, [0.3, 0.1, -0.2])],
+                         ids=["270_along_axis", "270_oblique", "minus_270", "450"])
+def test_log_with_reference_picks_the_screw_branch(rng, spin, slide):
+    # A screw of `spin` pi (270 degrees = 1.5 pi) about a random axis: the principal log reads
+    # the short way round (-90 degrees); a reference near the long turn gives the long twist
+    # back, its translation part on the same branch, and exp of it is still T.
+    u = unit_vectors(rng, ())
+    xi = np.concatenate([spin * np.pi * u, slide])
+    T = se3.exp(xi)
+    principal = se3.log(T)
+    assert np.linalg.norm(principal[:3]) <= np.pi + ROUND_TRIP_ATOL
+    reference = spin * np.pi * u + rng.normal(scale=0.2, size=3)
+    result = se3.log(T, reference=reference)
+    assert_close(result, xi, BRANCH_ATOL)
+    assert_close(se3.exp(result), T, ROUND_TRIP_ATOL)
+
+
+def test_log_with_reference_is_batched(rng):
+    u = unit_vectors(rng, (3, 1, 2))
+    xi = np.concatenate([1.5 * np.pi * u, rng.normal(size=(3, 1, 2, 3))], axis=-1)
+    result = se3.log(se3.exp(xi), reference=1.4 * np.pi * u)
+    assert_close(result, xi, BRANCH_ATOL)
+
+
+def test_log_with_a_whole_turn_reference_raises():
+    # A whole turn with a sideways move has no screw axis: say so instead of returning inf.
+    T = rigid(np.eye(3), [1.0, 0.0, 0.0])
+    expect_value_error(se3.log, (T, [0.0, 0.0, 2 * np.pi]), must_contain="turn")
 
 
 # --- inverse and the group axioms ------------------------------------------------------------
