@@ -2,12 +2,20 @@
 
 The motion ``x -> R x + t`` is ``real = q(R)``, ``dual = 1/2 (0, t) real``. Powers follow the
 screw: a turn by theta about an axis line with a slide d along it, both scaled by t, which is
-what makes ScLERP move at constant speed along a helix.
+what makes ScLERP move at constant speed along a helix. ``power_on_branch`` and
+``sclerp_on_branch`` take the turn from a given rotation vector instead of the hemisphere, so
+screws of more than a full turn keep their turns.
 """
 
 import numpy as np
 
 from . import _checks, quaternion
+
+# The axis reported where the rotation vanishes (any axis gives the same pure translation).
+_FALLBACK_AXIS = np.array([1.0, 0.0, 0.0])
+# |sin h| below this (h away from 0) is a whole number of turns: the screw axis is at infinity.
+# The same threshold as se3.log's and the in-betweens'.
+_WHOLE_TURN_SIN = 1e-6
 
 
 def _dq(dq, name="dq"):
@@ -82,14 +90,22 @@ def power(dq, t):
     v = real[..., 1:]
     s = np.linalg.norm(v, axis=-1)
     half = np.arctan2(s, real[..., 0])
-    fallback = np.array([1.0, 0.0, 0.0])
-    axis = np.where((s > 0)[..., None], v / np.where(s > 0, s, 1.0)[..., None], fallback)
-    p = translation(dq)
-    slide = np.sum(p * axis, axis=-1)
+    axis = np.where((s > 0)[..., None], v / np.where(s > 0, s, 1.0)[..., None], _FALLBACK_AXIS)
+    return _screw_power(half, axis, translation(dq), t)
 
+
+def _screw_power(half, axis, p, t, whole_turn=None):
+    """``dq^t`` of the screw that turns by ``2 half`` about ``axis`` and moves the origin to
+    ``p``: the real part turns by ``t half``, the slide along the axis scales by t, and the
+    axis line (its moment from ``p`` and ``cot(half)``) stays put. Where ``whole_turn`` the
+    caller has checked that ``p`` is along the axis, so the sideways term (0/0) is dropped."""
+    slide = np.sum(p * axis, axis=-1)
     th = t * half
     # sin(t h) / sin(h), finite as h -> 0 (where it tends to t).
-    ratio = t * _checks.sinc(th) / _checks.sinc(half)
+    sinc_half = _checks.sinc(half)
+    if whole_turn is not None:
+        sinc_half = np.where(whole_turn, np.inf, sinc_half)
+    ratio = t * _checks.sinc(th) / sinc_half
     ts = t * slide
     real_t = np.concatenate([np.cos(th)[..., None], np.sin(th)[..., None] * axis], -1)
     dual_w = -0.5 * ts * np.sin(th)
@@ -99,6 +115,65 @@ def power(dq, t):
         + (0.5 * np.cos(half) * ratio)[..., None] * (p - slide[..., None] * axis)
     )
     return _join(real_t, np.concatenate([dual_w[..., None], dual_v], -1))
+
+
+def power_on_branch(dq, t, omega):
+    """Screw powers ``dq^t`` that turn along the rotation vector ``omega``.
+
+    ``power`` turns by at most a full turn (the hemisphere of ``dq``); here the turn is
+    ``t omega``, so a 270 degree key stays 270 degrees and a 720 degree spin with a slide along
+    its axis stays two turns.
+
+    Parameters
+    ----------
+    dq : (..., 2, 4) unit dual quaternions (either sign)
+    t : scalar or array broadcasting against the batch
+    omega : (..., 3) a rotation vector of ``dq``'s rotation on any branch ``theta u + 2 pi k u``,
+        e.g. ``so3.log(R, reference=...)``
+
+    Returns
+    -------
+    (..., 2, 4) dual quaternions; at t = 1, ``dq`` up to sign.
+
+    Raises ValueError when ``omega`` is not a rotation vector of ``dq``'s rotation, and when
+    ``|omega|`` is a whole number of turns while ``dq`` also moves sideways to the axis: such
+    a motion has no screw axis (pick another branch, or move the translation linearly).
+    """
+    dq = normalize(dq)
+    t = _checks.scalar_batch(t, "t")
+    omega = _checks.batch(omega, (3,), "omega")
+    angle = np.linalg.norm(omega, axis=-1)
+    half = 0.5 * angle
+    axis = np.where((angle > 0)[..., None],
+                    omega / np.where(angle > 0, angle, 1.0)[..., None], _FALLBACK_AXIS)
+    q = np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * axis], -1)
+    real = dq[..., 0, :]
+    mismatch = np.minimum(np.abs(q - real).max(axis=-1), np.abs(q + real).max(axis=-1))
+    if np.any(mismatch > 1e-6):
+        raise ValueError(
+            f"omega: not a rotation vector of dq's rotation (quaternions differ by "
+            f"{mismatch.max():.3g}); pass so3.log of that rotation, with reference= for the branch"
+        )
+    p = translation(dq)
+    sideways = p - np.sum(p * axis, axis=-1, keepdims=True) * axis
+    whole = (half > 1.0) & (np.abs(np.sin(half)) < _WHOLE_TURN_SIN)
+    off_axis = np.linalg.norm(sideways, axis=-1) > 1e-9 * (1.0 + np.linalg.norm(p, axis=-1))
+    if np.any(whole & off_axis):
+        raise ValueError(
+            "omega: a whole number of turns with a sideways move has no screw axis; pick a "
+            "branch that is not a multiple of 2 pi, or move the translation linearly"
+        )
+    return _screw_power(half, axis, p, t, whole_turn=whole)
+
+
+def sclerp_on_branch(d0, d1, t, omega):
+    """Screw interpolation ``d0 (d0* d1)^t`` whose relative turn is ``t omega``.
+
+    ``omega`` (..., 3) is a rotation vector of the relative rotation ``R0^T R1`` on the branch
+    the keys imply (see ``power_on_branch``); ``sclerp`` is the case of the principal branch.
+    """
+    d0, d1 = normalize(d0), normalize(d1)
+    return multiply(d0, power_on_branch(multiply(conjugate(d0), d1), t, omega))
 
 
 def sclerp(d0, d1, t):

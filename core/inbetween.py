@@ -8,13 +8,15 @@ polar split of the linear part) moves from ``M0`` to ``M1`` as follows:
 - stretch: log-linear, ``exp((1 - t) Y0 + t Y1)`` with ``Y = log S`` (the parametrization map:
   a scale of 1 -> 4 passes 2 at the middle, not 2.5);
 - translation: ``"screw"`` moves the rigid part ``[R | b]`` along the screw motion
-  ``G0 exp(t log(G0^-1 G1))`` (ScLERP of dual quaternions, carried through SE(3) so whole
-  turns survive); ``"logexp"`` moves ``b`` linearly.
+  ``G0 exp(t log(G0^-1 G1))``, computed as the ScLERP of their dual quaternions
+  ``d0 (d0* d1)^t`` with the relative turn taken on the same branch as the rotation
+  (``dual_quaternion.sclerp_on_branch``), so whole turns survive; ``"logexp"`` moves ``b``
+  linearly.
 """
 
 import numpy as np
 
-from . import _checks, polar, se3, so3, sym
+from . import _checks, dual_quaternion, polar, so3, sym
 
 METHODS = ("screw", "logexp")
 
@@ -93,15 +95,22 @@ def path(M0, M1, t, method="screw", turn_reference=None):
     theta = float(np.linalg.norm(omega))
     # A screw of a whole number of turns (theta = 2 pi k, k > 0) has its axis at infinity
     # unless the slide is along the spin axis: no screw joins such keys, so their translation
-    # moves linearly instead, as in "logexp".
+    # moves linearly instead, as in "logexp". (Along the axis the screw is that same straight
+    # slide, and ScLERP gives it.)
     whole_turns = theta > np.pi and abs(np.sin(0.5 * theta)) < 1e-6
-    if method == "screw" and not whole_turns:
+    if whole_turns:
+        slide = R0.T @ (b1 - b0)  # in the frame of the first key, where omega lives
+        sideways = slide - (slide @ omega) / theta**2 * omega
+        no_screw = np.linalg.norm(sideways) > 1e-9 * (1.0 + np.linalg.norm(slide))
+    else:
+        no_screw = False
+    if method == "screw" and not no_screw:
         G0 = np.eye(4)
         G0[:3, :3], G0[:3, 3] = R0, b0
         G1 = np.eye(4)
         G1[:3, :3], G1[:3, 3] = R1, b1
-        xi = se3.log(se3.inverse(G0) @ G1, reference=omega)
-        G = G0 @ se3.exp(t[:, None] * xi)
+        d0, d1 = dual_quaternion.from_rigid(G0), dual_quaternion.from_rigid(G1)
+        G = dual_quaternion.as_matrix(dual_quaternion.sclerp_on_branch(d0, d1, t, omega))
         rot, trans = G[:, :3, :3], G[:, :3, 3]
     else:
         rot = R0 @ so3.exp(t[:, None] * omega)

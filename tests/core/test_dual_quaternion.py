@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg
 
 from core import dual_quaternion as dq
-from core import se3
+from core import se3, so3
 from sampling import (
     ANGLE_KINDS,
     BATCH_SHAPES,
@@ -287,6 +287,72 @@ def test_sclerp_takes_the_short_path(rng, kind, shape):
     assert_close(angle, t * full_angle, ROUND_TRIP_ATOL)
 
 
+# --- powers and ScLERP on a chosen turn branch ----------------------------------------------
+
+# Screws by their turn in units of pi (the rotation vector is spin * pi * u); 2 and 4 are
+# whole turns, allowed when the slide is along the axis.
+BRANCH_SPINS = [0.0, 0.6, -1.0, 1.5, -1.5, 2.5, 3.5]
+
+
+@pytest.mark.parametrize("spin", BRANCH_SPINS)
+@pytest.mark.parametrize("t", [0.0, 0.3, 1.0, 1.6])
+def test_power_on_branch_follows_the_se3_screw(rng, spin, t):
+    # The twist xi = [spin pi u, v] on its own branch: dq^t on that branch is exp(t xi).
+    u = unit_vectors(rng, ())
+    xi = np.r_[spin * np.pi * u, rng.normal(size=3)]
+    d = dq.from_rigid(se3.exp(xi))
+    result = dq.power_on_branch(d, t, xi[:3])
+    assert result.shape == (2, 4)
+    assert_close(dq.as_matrix(result), se3.exp(t * xi), ROUND_TRIP_ATOL)
+    # Either sign of the input is the same motion and gives the same power.
+    dq_equal_up_to_sign(dq.power_on_branch(-d, t, xi[:3]), result, ROUND_TRIP_ATOL)
+
+
+@pytest.mark.parametrize("turns", [1, 2])
+def test_power_on_branch_of_whole_turns_along_the_axis(rng, turns):
+    u = unit_vectors(rng, ())
+    xi = np.r_[2 * np.pi * turns * u, 0.8 * u]
+    d = dq.from_rigid(se3.exp(xi))
+    t = np.linspace(0.0, 1.0, 9)
+    assert_close(dq.as_matrix(dq.power_on_branch(d, t, xi[:3])), se3.exp(t[:, None] * xi),
+                 ROUND_TRIP_ATOL)
+
+
+def test_power_on_branch_of_the_principal_branch_is_power(rng):
+    T = random_rigid(rng, "generic", (3, 1, 2))
+    d = dq.from_rigid(T)
+    omega = so3.log(T[..., :3, :3])
+    assert_close(dq.power_on_branch(d, 0.45, omega), dq.power(d, 0.45), ROUND_TRIP_ATOL)
+
+
+@pytest.mark.parametrize("kind", ["generic", "near_pi"])
+@shapes
+def test_sclerp_on_branch_matches_se3_with_a_reference(rng, kind, shape):
+    # Relative rotations pushed one turn further (theta + 2 pi): the long way round.
+    T0, T1 = relative_pair(rng, kind, shape)
+    principal = so3.log((np.linalg.inv(T0) @ T1)[..., :3, :3])
+    u = principal / np.linalg.norm(principal, axis=-1, keepdims=True)
+    omega = principal + 2 * np.pi * u
+    t = 0.35
+    expected = T0 @ se3.exp(t * se3.log(se3.inverse(T0) @ T1, reference=omega))
+    result = dq.sclerp_on_branch(dq.from_rigid(T0), dq.from_rigid(T1), t, omega)
+    assert_close(dq.as_matrix(result), expected, ROUND_TRIP_ATOL)
+    # On the principal branch it is sclerp.
+    dq_equal_up_to_sign(dq.sclerp_on_branch(dq.from_rigid(T0), dq.from_rigid(T1), t, principal),
+                        dq.sclerp(dq.from_rigid(T0), dq.from_rigid(T1), t), ROUND_TRIP_ATOL)
+
+
+def test_power_on_branch_rejects_a_foreign_rotation_vector(rng):
+    d = dq.from_rigid(random_rigid(rng, "generic", ()))
+    expect_value_error(dq.power_on_branch, (d, 0.5, [0.1, 0.2, 0.3]), must_contain="omega")
+
+
+def test_power_on_branch_rejects_whole_turns_with_a_sideways_move():
+    d = dq.from_rigid(rigid(np.eye(3), [1.0, 0.0, 0.0]))
+    expect_value_error(dq.power_on_branch, (d, 0.5, [0.0, 0.0, 2 * np.pi]),
+                       must_contain="screw axis")
+
+
 # --- DLB -------------------------------------------------------------------------------------
 
 
@@ -401,6 +467,8 @@ def test_transform_points_of_the_negated_dual_quaternion(rng):
         (dq.conjugate, (np.zeros(8),), "4", None),
         (dq.power, (np.zeros((3, 3)), 0.5), "4", (0,)),
         (dq.sclerp, (np.zeros((2, 3)), np.zeros((2, 3)), 0.5), "4", (0, 1)),
+        (dq.power_on_branch, (identity_dq(), 0.5, np.zeros(2)), "3", (2,)),
+        (dq.sclerp_on_branch, (np.zeros((2, 3)), identity_dq(), 0.5, np.zeros(3)), "4", (0,)),
         (dq.blend, (np.zeros((3, 2, 3)), np.ones(3) / 3), "4", (0,)),
         (dq.transform_points, (np.zeros((3, 3)), np.zeros(3)), "4", (0,)),
         (dq.transform_points, (identity_dq(), np.zeros(2)), "3", (1,)),
