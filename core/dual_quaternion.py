@@ -83,6 +83,9 @@ def power(dq, t):
 
     Written with the screw parameters (half angle h, axis l, slide d) so that no quantity is
     divided by sin(h): as the rotation vanishes the result tends to the pure translation t p.
+    On the far hemisphere of a rotation near the identity (real part near -1) the power is a
+    whole turn: with a sideways move there is no screw and ValueError is raised (negate the
+    dual quaternion, as ``sclerp`` does).
     """
     dq = normalize(dq)
     t = _checks.scalar_batch(t, "t")
@@ -91,7 +94,7 @@ def power(dq, t):
     s = np.linalg.norm(v, axis=-1)
     half = np.arctan2(s, real[..., 0])
     axis = np.where((s > 0)[..., None], v / np.where(s > 0, s, 1.0)[..., None], _FALLBACK_AXIS)
-    return _screw_power(half, axis, translation(dq), t)
+    return _power_about(dq, half, axis, t, "dq")
 
 
 def _screw_power(half, axis, p, t, whole_turn=None):
@@ -154,14 +157,21 @@ def power_on_branch(dq, t, omega):
             f"omega: not a rotation vector of dq's rotation (quaternions differ by "
             f"{mismatch.max():.3g}); pass so3.log of that rotation, with reference= for the branch"
         )
+    return _power_about(dq, half, axis, t, "omega")
+
+
+def _power_about(dq, half, axis, t, name):
+    """``_screw_power`` of unit ``dq`` turning by ``2 half`` about ``axis``, refused where that
+    is a whole number of turns with a sideways move (the screw axis is at infinity)."""
     p = translation(dq)
     sideways = p - np.sum(p * axis, axis=-1, keepdims=True) * axis
     whole = (half > 1.0) & (np.abs(np.sin(half)) < _WHOLE_TURN_SIN)
     off_axis = np.linalg.norm(sideways, axis=-1) > 1e-9 * (1.0 + np.linalg.norm(p, axis=-1))
     if np.any(whole & off_axis):
         raise ValueError(
-            "omega: a whole number of turns with a sideways move has no screw axis; pick a "
-            "branch that is not a multiple of 2 pi, or move the translation linearly"
+            f"{name}: a whole number of turns with a sideways move has no screw axis; pick a "
+            "branch that is not a multiple of 2 pi (or the other sign of the dual quaternion), "
+            "or move the translation linearly"
         )
     return _screw_power(half, axis, p, t, whole_turn=whole)
 

@@ -338,6 +338,64 @@ def exp_series(M, terms=40):
 
 
 # --------------------------------------------------------------------------------------------
+# Samples of every group, shared by the per-group files and test_group_axioms.py
+
+
+def eye(shape, n):
+    """Identity matrices broadcast to a batch."""
+    return np.broadcast_to(np.eye(n), tuple(shape) + (n, n))
+
+
+def signed_angles(rng, kind, shape):
+    """Angles of the kind with a random sign: 2D angles are signed, the kinds give |theta|."""
+    return angles(rng, kind, shape) * rng.choice([-1.0, 1.0], size=shape)
+
+
+def rotations_2d(theta):
+    """[[cos, -sin], [sin, cos]] written out here, independent of ``core.so2``."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def twists(rng, kind, shape):
+    """xi = [omega, v] with omega of the kind and a unit-scale translation part."""
+    v = rng.normal(size=tuple(shape) + (3,))
+    return np.concatenate([rotation_vectors(rng, kind, shape), v], axis=-1)
+
+
+def rotation_quaternions(rng, kind, shape):
+    """Unit quaternions of rotations whose angle is of the kind, with a random overall sign."""
+    q = quat_from_axis_angle(angles(rng, kind, shape), unit_vectors(rng, shape))
+    return q * rng.choice([-1.0, 1.0], size=shape)[..., None]
+
+
+def general_quaternions(rng, shape):
+    """Non-unit quaternions with |q| in [0.5, 2]."""
+    return unit_quaternions(rng, shape) * rng.uniform(0.5, 2.0, size=tuple(shape) + (1,))
+
+
+def dq_of_rigid(T):
+    """[q, 1/2 (0, t) q] with q from scipy (w >= 0), the layout of ``core.dual_quaternion``."""
+    q = scipy_matrix_to_quat_wxyz(T[..., :3, :3])
+    q = np.where(q[..., :1] < 0, -q, q)
+    t = np.concatenate([np.zeros(T.shape[:-2] + (1,)), T[..., :3, 3]], axis=-1)
+    return np.stack([q, 0.5 * hamilton(t, q)], axis=-2)
+
+
+def dq_identity(shape=()):
+    out = np.zeros(tuple(shape) + (2, 4))
+    out[..., 0, 0] = 1.0
+    return out
+
+
+def skew_params(rng, kind, shape, n):
+    """so(n) matrices (n = 2, 3) whose rotation angle is of the given kind."""
+    if n == 3:
+        return hat(rotation_vectors(rng, kind, shape))
+    return skew2(signed_angles(rng, kind, shape))
+
+
+# --------------------------------------------------------------------------------------------
 # Error checks
 
 

@@ -10,25 +10,9 @@ import scipy.linalg
 
 from core import affine
 from sampling import (
-    ARITH_ATOL,
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    ROUND_TRIP_ATOL,
-    angles,
-    assert_close,
-    expect_shape_error,
-    expect_value_error,
-    hat,
-    map_matrices,
-    random_gl,
-    random_orthogonal,
-    random_symmetric,
-    real_logm,
-    rotation_vectors,
-    shape_id,
-    skew2,
+    ARITH_ATOL, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, ROUND_TRIP_ATOL, assert_close,
+    expect_shape_error, expect_value_error, eye, map_matrices, random_gl, random_orthogonal,
+    random_symmetric, real_logm, shape_id, skew2, skew_params,
 )
 
 # Skewness of X and symmetry of Y from psi: both come out of eigen/log computations on O(1)
@@ -44,14 +28,6 @@ sizes = pytest.mark.parametrize("n", [2, 3])
 X_KINDS = pytest.mark.parametrize("kind", ["generic", "zero", "near_zero", "near_pi"])
 
 
-def skew_params(rng, kind, shape, n):
-    """so(n) matrices whose rotation angle is of the given kind."""
-    if n == 3:
-        return hat(rotation_vectors(rng, kind, shape))
-    sign = rng.choice([-1.0, 1.0], size=shape)
-    return skew2(sign * angles(rng, kind, shape))
-
-
 def scipy_psi(A):
     """Y = 1/2 logm(A^T A), X = logm(A expm(-Y)) for one matrix."""
     Y = 0.5 * real_logm(A.T @ A)
@@ -59,41 +35,11 @@ def scipy_psi(A):
     return X, Y
 
 
-def eye(shape, n):
-    return np.broadcast_to(np.eye(n), tuple(shape) + (n, n))
-
-
 def transpose(M):
     return np.swapaxes(M, -1, -2)
 
 
 # --- psi / phi -------------------------------------------------------------------------------
-
-
-@sizes
-@shapes
-def test_phi_inverts_psi(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
-    X, Y, b_out = affine.psi(A, b)
-    assert X.shape == Y.shape == shape + (n, n)
-    assert_close(b_out, b, 0.0)
-    A2, b2 = affine.phi(X, Y, b_out)
-    assert_close(A2, A, ROUND_TRIP_ATOL)
-    assert_close(b2, b, 0.0)
-
-
-@X_KINDS
-@sizes
-@shapes
-def test_psi_inverts_phi_below_pi(rng, kind, n, shape):
-    X = skew_params(rng, kind, shape, n)
-    Y = random_symmetric(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
-    X2, Y2, b2 = affine.psi(*affine.phi(X, Y, b))
-    assert_close(X2, X, ROUND_TRIP_ATOL)
-    assert_close(Y2, Y, ROUND_TRIP_ATOL)
-    assert_close(b2, b, 0.0)
 
 
 @sizes

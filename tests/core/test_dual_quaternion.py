@@ -11,26 +11,10 @@ import scipy.linalg
 from core import dual_quaternion as dq
 from core import se3, so3
 from sampling import (
-    ANGLE_KINDS,
-    BATCH_SHAPES,
-    HAND_ATOL,
-    LOGM_ATOL,
-    LOGM_KINDS,
-    PRINCIPAL_KINDS,
-    ROUND_TRIP_ATOL,
-    assert_close,
-    expect_shape_error,
-    expect_value_error,
-    hamilton,
-    map_matrices,
-    random_rigid,
-    real_logm,
-    rigid,
-    rotation_angle,
-    scipy_matrix_to_quat_wxyz,
-    scipy_quat_wxyz_to_matrix,
-    shape_id,
-    unit_vectors,
+    ANGLE_KINDS, BATCH_SHAPES, HAND_ATOL, LOGM_ATOL, LOGM_KINDS, PRINCIPAL_KINDS, ROUND_TRIP_ATOL,
+    assert_close, dq_identity, dq_of_rigid, expect_shape_error, expect_value_error, hamilton,
+    map_matrices, random_rigid, real_logm, rigid, rotation_angle, scipy_quat_wxyz_to_matrix,
+    shape_id, unit_vectors,
 )
 
 # Products of O(1) dual quaternions and their matrices: a few roundings per entry.
@@ -43,14 +27,6 @@ MATRIX_ATOL = ROUND_TRIP_ATOL
 shapes = pytest.mark.parametrize("shape", BATCH_SHAPES, ids=shape_id)
 all_kinds = pytest.mark.parametrize("kind", ANGLE_KINDS)
 CONJ = np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def oracle_from_rigid(T):
-    """[q, 1/2 (0, t) q] with q from scipy (w >= 0)."""
-    q = scipy_matrix_to_quat_wxyz(T[..., :3, :3])
-    q = np.where(q[..., :1] < 0, -q, q)
-    t = np.concatenate([np.zeros(T.shape[:-2] + (1,)), T[..., :3, 3]], axis=-1)
-    return np.stack([q, 0.5 * hamilton(t, q)], axis=-2)
 
 
 def oracle_as_matrix(d):
@@ -85,12 +61,6 @@ def dq_equal_up_to_sign(a, b, atol):
     assert np.all(err <= atol), f"max error up to sign {np.max(err)} > {atol}"
 
 
-def identity_dq(shape=()):
-    out = np.zeros(tuple(shape) + (2, 4))
-    out[..., 0, 0] = 1.0
-    return out
-
-
 def general_dqs(rng, shape):
     """Arbitrary (non-unit) dual quaternions, for the algebraic laws."""
     return rng.normal(size=tuple(shape) + (2, 4))
@@ -101,10 +71,6 @@ def relative_pair(rng, kind, shape):
     T0 = random_rigid(rng, "generic", shape)
     D = random_rigid(rng, kind, shape)
     return T0, T0 @ D
-
-
-def eye4(shape):
-    return np.broadcast_to(np.eye(4), tuple(shape) + (4, 4))
 
 
 # --- conversions -----------------------------------------------------------------------------
@@ -118,7 +84,7 @@ def test_from_rigid_matches_construction(rng, kind, shape):
     assert d.shape == shape + (2, 4)
     assert np.all(d[..., 0, 0] >= 0.0)
     # At exactly pi the real part has w = 0 and both signs satisfy w >= 0.
-    dq_equal_up_to_sign(d, oracle_from_rigid(T), ROUND_TRIP_ATOL)
+    dq_equal_up_to_sign(d, dq_of_rigid(T), ROUND_TRIP_ATOL)
     # Unit dual quaternion: |q| = 1 and q . d_eps = 0.
     assert_close(np.linalg.norm(d[..., 0, :], axis=-1), np.ones(shape), PRODUCT_ATOL)
     assert_close(np.sum(d[..., 0, :] * d[..., 1, :], axis=-1), np.zeros(shape), PRODUCT_ATOL)
@@ -128,7 +94,7 @@ def test_from_rigid_matches_construction(rng, kind, shape):
 @shapes
 def test_as_matrix_matches_construction(rng, kind, shape):
     T = random_rigid(rng, kind, shape)
-    M = dq.as_matrix(oracle_from_rigid(T))
+    M = dq.as_matrix(dq_of_rigid(T))
     assert M.shape == shape + (4, 4)
     assert_close(M, T, MATRIX_ATOL)
 
@@ -141,7 +107,7 @@ def test_rigid_round_trip(rng, kind, shape):
 
 
 def test_as_matrix_of_both_signs_agree(rng):
-    d = oracle_from_rigid(random_rigid(rng, "generic", (5,)))
+    d = dq_of_rigid(random_rigid(rng, "generic", (5,)))
     assert_close(dq.as_matrix(-d), dq.as_matrix(d), MATRIX_ATOL)
 
 
@@ -160,36 +126,6 @@ def test_multiply_matches_dual_number_product(rng, shape):
     result = dq.multiply(a, b)
     assert result.shape == shape + (2, 4)
     assert_close(result, oracle_multiply(a, b), PRODUCT_ATOL)
-
-
-@shapes
-def test_multiply_composes_rigid_motions(rng, shape):
-    T1 = random_rigid(rng, "generic", shape)
-    T2 = random_rigid(rng, "near_pi", shape)
-    product = dq.multiply(dq.from_rigid(T1), dq.from_rigid(T2))
-    assert_close(dq.as_matrix(product), T1 @ T2, MATRIX_ATOL)
-
-
-@shapes
-def test_associativity_and_identity(rng, shape):
-    a, b, c = (general_dqs(rng, shape) for _ in range(3))
-    left = dq.multiply(dq.multiply(a, b), c)
-    right = dq.multiply(a, dq.multiply(b, c))
-    assert_close(left, right, 10 * PRODUCT_ATOL)
-    one = identity_dq(shape)
-    assert_close(dq.multiply(one, a), a, 0.0)
-    assert_close(dq.multiply(a, one), a, 0.0)
-
-
-@shapes
-def test_conjugate_is_the_inverse_of_a_unit_dual_quaternion(rng, shape):
-    T = random_rigid(rng, "generic", shape)
-    d = dq.from_rigid(T)
-    c = dq.conjugate(d)
-    assert_close(c, d * CONJ, 0.0)
-    assert_close(dq.multiply(d, c), identity_dq(shape), PRODUCT_ATOL)
-    assert_close(dq.multiply(c, d), identity_dq(shape), PRODUCT_ATOL)
-    assert_close(dq.as_matrix(c), np.linalg.inv(T), MATRIX_ATOL)
 
 
 # --- power and ScLERP ------------------------------------------------------------------------
@@ -211,17 +147,6 @@ def test_power_matches_se3_screw(rng, kind, shape):
     t = 0.4
     expected = se3.exp(t * se3.log(T))
     assert_close(dq.as_matrix(dq.power(dq.from_rigid(T), t)), expected, ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_power_endpoints_and_exponent_law(rng, kind, shape):
-    d = dq.from_rigid(random_rigid(rng, kind, shape))
-    assert_close(dq.power(d, 0.0), identity_dq(shape), ROUND_TRIP_ATOL)
-    assert_close(dq.power(d, 1.0), d, ROUND_TRIP_ATOL)
-    s, t = 0.35, 0.9
-    combined = dq.multiply(dq.power(d, s), dq.power(d, t))
-    assert_close(dq.as_matrix(combined), dq.as_matrix(dq.power(d, s + t)), ROUND_TRIP_ATOL)
 
 
 @pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-9])
@@ -340,6 +265,15 @@ def test_sclerp_on_branch_matches_se3_with_a_reference(rng, kind, shape):
     # On the principal branch it is sclerp.
     dq_equal_up_to_sign(dq.sclerp_on_branch(dq.from_rigid(T0), dq.from_rigid(T1), t, principal),
                         dq.sclerp(dq.from_rigid(T0), dq.from_rigid(T1), t), ROUND_TRIP_ATOL)
+
+
+def test_power_of_the_far_hemisphere_of_a_translation_raises():
+    # -d of a pure translation is a whole turn with a sideways move: no screw, no power (it
+    # used to return entries of 1e14).
+    d = dq.from_rigid(rigid(np.eye(3), [0.0, 1.0, 0.0]))
+    expect_value_error(dq.power, (-d, 0.5), must_contain="screw axis")
+    near = dq.from_rigid(rigid(scipy_quat_wxyz_to_matrix([1.0, 1e-9, 0.0, 0.0]), [0.0, 1.0, 0.0]))
+    expect_value_error(dq.power, (-near, 0.5), must_contain="screw axis")
 
 
 def test_power_on_branch_rejects_a_foreign_rotation_vector(rng):
@@ -467,11 +401,11 @@ def test_transform_points_of_the_negated_dual_quaternion(rng):
         (dq.conjugate, (np.zeros(8),), "4", None),
         (dq.power, (np.zeros((3, 3)), 0.5), "4", (0,)),
         (dq.sclerp, (np.zeros((2, 3)), np.zeros((2, 3)), 0.5), "4", (0, 1)),
-        (dq.power_on_branch, (identity_dq(), 0.5, np.zeros(2)), "3", (2,)),
-        (dq.sclerp_on_branch, (np.zeros((2, 3)), identity_dq(), 0.5, np.zeros(3)), "4", (0,)),
+        (dq.power_on_branch, (dq_identity(), 0.5, np.zeros(2)), "3", (2,)),
+        (dq.sclerp_on_branch, (np.zeros((2, 3)), dq_identity(), 0.5, np.zeros(3)), "4", (0,)),
         (dq.blend, (np.zeros((3, 2, 3)), np.ones(3) / 3), "4", (0,)),
         (dq.transform_points, (np.zeros((3, 3)), np.zeros(3)), "4", (0,)),
-        (dq.transform_points, (identity_dq(), np.zeros(2)), "3", (1,)),
+        (dq.transform_points, (dq_identity(), np.zeros(2)), "3", (1,)),
     ],
     ids=lambda p: getattr(p, "__name__", None),
 )
@@ -480,16 +414,16 @@ def test_wrong_shape_raises_value_error_naming_the_shape(func, args, digit, bad)
 
 
 def test_blend_rejects_mismatched_weights():
-    expect_value_error(dq.blend, (np.stack([identity_dq()] * 3), np.ones(2) / 2))
+    expect_value_error(dq.blend, (np.stack([dq_identity()] * 3), np.ones(2) / 2))
 
 
 @pytest.mark.parametrize("bad_value", [np.nan, np.inf], ids=["nan", "inf"])
 def test_non_finite_input_raises(bad_value):
-    d = identity_dq()
+    d = dq_identity()
     d[1, 2] = bad_value
     T = np.eye(4)
     T[1, 3] = bad_value
-    one = identity_dq()
+    one = dq_identity()
     expect_value_error(dq.from_rigid, (T,))
     expect_value_error(dq.as_matrix, (d,))
     expect_value_error(dq.multiply, (one, d))

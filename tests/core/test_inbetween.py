@@ -10,16 +10,8 @@ import scipy.linalg
 
 from core import inbetween, se3
 from sampling import (
-    ROUND_TRIP_ATOL,
-    assert_close,
-    expect_value_error,
-    random_spd,
-    random_symmetric,
-    rigid,
-    rotation_angle,
-    rotation_matrices,
-    scipy_rotvec_to_matrix,
-    unit_vectors,
+    ROUND_TRIP_ATOL, assert_close, expect_value_error, random_spd, random_symmetric, rigid,
+    rotation_angle, rotation_matrices, scipy_rotvec_to_matrix, unit_vectors,
 )
 
 # Keys are O(1) in rotation, stretch and translation (up to ~5); the path composes a polar

@@ -12,17 +12,8 @@ from scipy.spatial.transform import Rotation
 
 from core import polar
 from sampling import (
-    BATCH_SHAPES,
-    HAND_ATOL,
-    ROUND_TRIP_ATOL,
-    assert_close,
-    expect_value_error,
-    map_matrices,
-    random_gl,
-    random_orthogonal,
-    random_spd,
-    shape_id,
-    spd_from_eigen,
+    BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, assert_close, expect_value_error, map_matrices,
+    random_gl, random_orthogonal, random_spd, shape_id, spd_from_eigen,
 )
 
 # Orthogonality, det and symmetry of SVD-built factors of matrices with condition <= 4:

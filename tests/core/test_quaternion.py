@@ -11,29 +11,11 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from core import quaternion
 from sampling import (
-    ANGLE_KINDS,
-    ARITH_ATOL,
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    PRINCIPAL_KINDS,
-    ROUND_TRIP_ATOL,
-    angles,
-    assert_close,
-    assert_finite,
-    expect_shape_error,
-    expect_value_error,
-    hamilton,
-    map_matrices,
-    quat_from_axis_angle,
-    quat_left_matrix,
-    quats_equal_up_to_sign,
-    rotation_matrices,
-    scipy_matrix_to_quat_wxyz,
-    scipy_quat_wxyz_to_matrix,
-    shape_id,
-    unit_quaternions,
-    unit_vectors,
+    ANGLE_KINDS, ARITH_ATOL, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, ROUND_TRIP_ATOL, angles,
+    assert_close, assert_finite, expect_shape_error, expect_value_error, general_quaternions,
+    hamilton, map_matrices, quat_from_axis_angle, quat_left_matrix, quats_equal_up_to_sign,
+    rotation_angle, rotation_matrices, rotation_quaternions, scipy_matrix_to_quat_wxyz,
+    scipy_quat_wxyz_to_matrix, shape_id, unit_quaternions, unit_vectors,
 )
 
 # Products of O(1) quaternions: a few roundings.
@@ -49,18 +31,6 @@ NEAR_EQUAL_ATOL = 1e-8
 
 shapes = pytest.mark.parametrize("shape", BATCH_SHAPES, ids=shape_id)
 all_kinds = pytest.mark.parametrize("kind", ANGLE_KINDS)
-
-
-def rotation_quaternions(rng, kind, shape):
-    """Unit quaternions of rotations whose angle is of the kind, with a random overall sign."""
-    theta = angles(rng, kind, shape)
-    q = quat_from_axis_angle(theta, unit_vectors(rng, shape))
-    return q * rng.choice([-1.0, 1.0], size=shape)[..., None]
-
-
-def general_quaternions(rng, shape):
-    """Non-unit quaternions with |q| in [0.5, 2]."""
-    return unit_quaternions(rng, shape) * rng.uniform(0.5, 2.0, size=tuple(shape) + (1,))
 
 
 # --- product, conjugate, group axioms --------------------------------------------------------
@@ -91,22 +61,6 @@ def test_multiply_broadcasts_leading_axes(rng):
     assert result.shape == (3, 5, 4)
     assert_close(result, hamilton(np.broadcast_to(p, (3, 5, 4)), np.broadcast_to(q, (3, 5, 4))),
                  PRODUCT_ATOL)
-
-
-@shapes
-def test_associativity_identity_inverse(rng, shape):
-    a, b, c = (general_quaternions(rng, shape) for _ in range(3))
-    left = quaternion.multiply(quaternion.multiply(a, b), c)
-    right = quaternion.multiply(a, quaternion.multiply(b, c))
-    assert_close(left, right, PRODUCT_ATOL * 10)
-    identity = np.broadcast_to([1.0, 0.0, 0.0, 0.0], shape + (4,))
-    assert_close(quaternion.multiply(identity, a), a, 0.0)
-    assert_close(quaternion.multiply(a, identity), a, 0.0)
-    norm2 = np.sum(a * a, axis=-1)
-    expected = np.zeros(shape + (4,))
-    expected[..., 0] = norm2
-    assert_close(quaternion.multiply(a, quaternion.conjugate(a)), expected, PRODUCT_ATOL)
-    assert_close(quaternion.multiply(quaternion.conjugate(a), a), expected, PRODUCT_ATOL)
 
 
 @shapes
@@ -143,17 +97,6 @@ def test_as_matrix_is_a_proper_rotation_and_normalises(rng, shape):
     assert_close(np.linalg.det(R), np.ones(shape), ORTHO_ATOL)
     unit = q / np.linalg.norm(q, axis=-1, keepdims=True)
     assert_close(R, quaternion.as_matrix(unit), ORTHO_ATOL)
-
-
-@shapes
-def test_as_matrix_is_a_homomorphism(rng, shape):
-    p = unit_quaternions(rng, shape)
-    q = unit_quaternions(rng, shape)
-    assert_close(
-        quaternion.as_matrix(quaternion.multiply(p, q)),
-        quaternion.as_matrix(p) @ quaternion.as_matrix(q),
-        ORTHO_ATOL,
-    )
 
 
 @all_kinds
@@ -240,26 +183,6 @@ def test_exp_of_real_part_scales(rng, shape):
     shifted = q.copy()
     shifted[..., 0] += w
     assert_close(quaternion.exp(shifted), np.exp(w)[..., None] * quaternion.exp(q), ROUND_TRIP_ATOL)
-
-
-@pytest.mark.parametrize("kind", PRINCIPAL_KINDS)
-@shapes
-def test_log_inverts_exp_below_pi(rng, kind, shape):
-    # The vector part of log has length theta/2 < pi; the kinds give lengths in [0, pi).
-    length = angles(rng, kind, shape)
-    u = unit_vectors(rng, shape)
-    w = rng.uniform(-1, 1, size=shape)
-    q_log = np.concatenate([w[..., None], length[..., None] * u], axis=-1)
-    assert_close(quaternion.log(quaternion.exp(q_log)), q_log, ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_exp_inverts_log(rng, kind, shape):
-    q = rotation_quaternions(rng, kind, shape) * rng.uniform(0.5, 2.0, size=shape + (1,))
-    L = quaternion.log(q)
-    assert_close(L[..., 0], np.log(np.linalg.norm(q, axis=-1)), ROUND_TRIP_ATOL)
-    assert_close(quaternion.exp(L), q, ROUND_TRIP_ATOL)
 
 
 def test_log_of_real_quaternions_is_finite():

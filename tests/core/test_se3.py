@@ -9,28 +9,10 @@ import scipy.linalg
 
 from core import se3, so3
 from sampling import (
-    ANGLE_KINDS,
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    LOGM_KINDS,
-    PRINCIPAL_KINDS,
-    ROUND_TRIP_ATOL,
-    assert_close,
-    exp_series,
-    expect_shape_error,
-    expect_value_error,
-    hat,
-    map_matrices,
-    random_rigid,
-    real_logm,
-    rigid,
-    rotation_vectors,
-    scipy_rotvec_to_matrix,
-    shape_id,
-    twist_matrix,
-    unit_vectors,
+    ANGLE_KINDS, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, LOGM_KINDS, ROUND_TRIP_ATOL,
+    assert_close, exp_series, expect_shape_error, expect_value_error, hat, map_matrices,
+    random_rigid, real_logm, rigid, rotation_vectors, scipy_rotvec_to_matrix, shape_id,
+    twist_matrix, twists, unit_vectors,
 )
 
 # Products and inverses of O(1) rigid matrices: a few roundings per entry.
@@ -38,17 +20,6 @@ GROUP_ATOL = 1e-13
 
 shapes = pytest.mark.parametrize("shape", BATCH_SHAPES, ids=shape_id)
 all_kinds = pytest.mark.parametrize("kind", ANGLE_KINDS)
-
-
-def twists(rng, kind, shape):
-    """xi = [omega, v] with omega of the kind and a unit-scale translation part."""
-    omega = rotation_vectors(rng, kind, shape)
-    v = rng.normal(size=shape + (3,))
-    return np.concatenate([omega, v], axis=-1)
-
-
-def eye4(shape):
-    return np.broadcast_to(np.eye(4), tuple(shape) + (4, 4))
 
 
 # --- exp -------------------------------------------------------------------------------------
@@ -94,37 +65,11 @@ def test_exp_half_turn_screw_by_hand():
     assert_close(T, expected, HAND_ATOL)
 
 
-@all_kinds
-@shapes
-def test_exponential_law(rng, kind, shape):
-    xi = twists(rng, kind, shape)
-    s, t = rng.uniform(-1.5, 1.5, size=2)
-    assert_close(se3.exp(s * xi) @ se3.exp(t * xi), se3.exp((s + t) * xi), ROUND_TRIP_ATOL)
-
-
 # --- log -------------------------------------------------------------------------------------
 
 
 def test_log_of_identity_is_zero():
     assert_close(se3.log(np.eye(4)), np.zeros(6), 0.0)
-
-
-@pytest.mark.parametrize("kind", PRINCIPAL_KINDS)
-@shapes
-def test_log_inverts_exp_below_pi(rng, kind, shape):
-    xi = twists(rng, kind, shape)
-    assert_close(se3.log(se3.exp(xi)), xi, ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_exp_inverts_log(rng, kind, shape):
-    # Covers exactly pi too, where log may pick either sign of omega: compare exp of it.
-    T = random_rigid(rng, kind, shape)
-    xi = se3.log(T)
-    assert xi.shape == shape + (6,)
-    assert np.all(np.linalg.norm(xi[..., :3], axis=-1) <= np.pi + ROUND_TRIP_ATOL)
-    assert_close(se3.exp(xi), T, ROUND_TRIP_ATOL)
 
 
 @pytest.mark.parametrize("kind", LOGM_KINDS)
@@ -193,39 +138,6 @@ def test_log_with_a_whole_turn_reference_raises():
 # --- inverse and the group axioms ------------------------------------------------------------
 
 
-@all_kinds
-@shapes
-def test_inverse(rng, kind, shape):
-    T = random_rigid(rng, kind, shape, translation_scale=3.0)
-    Ti = se3.inverse(T)
-    assert Ti.shape == shape + (4, 4)
-    assert_close(Ti @ T, eye4(shape), GROUP_ATOL)
-    assert_close(T @ Ti, eye4(shape), GROUP_ATOL)
-    assert_close(Ti, np.linalg.inv(T), GROUP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_inverse_of_exp_is_exp_of_negative(rng, kind, shape):
-    xi = twists(rng, kind, shape)
-    assert_close(se3.inverse(se3.exp(xi)), se3.exp(-xi), ROUND_TRIP_ATOL)
-
-
-def test_identity_is_neutral(rng):
-    T = random_rigid(rng, "generic", (4,))
-    identity = se3.exp(np.zeros(6))
-    assert_close(identity @ T, T, 0.0)
-    assert_close(se3.inverse(np.eye(4)), np.eye(4), 0.0)
-
-
-@shapes
-def test_associativity_through_log(rng, shape):
-    a, b, c = (random_rigid(rng, "generic", shape) for _ in range(3))
-    left = se3.exp(se3.log(a @ b)) @ c
-    right = a @ se3.exp(se3.log(b @ c))
-    assert_close(left, right, 10 * ROUND_TRIP_ATOL)  # two log/exp round trips of products
-
-
 # --- course identities ----------------------------------------------------------------------
 
 
@@ -242,18 +154,6 @@ def test_conjugating_a_translation_by_a_rotation(rng, kind, shape):
     rotated_b = np.einsum("...ij,...j->...i", so3.exp(omega), b)
     expected = se3.exp(np.concatenate([zero, rotated_b], axis=-1))
     assert_close(R_plus @ T_b @ R_minus, expected, ROUND_TRIP_ATOL)
-
-
-@shapes
-def test_conjugation_is_the_adjoint_action(rng, shape):
-    # T exp(xi) T^-1 = exp(Ad_T xi), Ad_T [omega, v] = [R omega, p x (R omega) + R v].
-    T = random_rigid(rng, "generic", shape)
-    xi = twists(rng, "generic", shape)
-    R, p = T[..., :3, :3], T[..., :3, 3]
-    R_omega = np.einsum("...ij,...j->...i", R, xi[..., :3])
-    R_v = np.einsum("...ij,...j->...i", R, xi[..., 3:])
-    ad_xi = np.concatenate([R_omega, np.cross(p, R_omega) + R_v], axis=-1)
-    assert_close(T @ se3.exp(xi) @ np.linalg.inv(T), se3.exp(ad_xi), 10 * ROUND_TRIP_ATOL)
 
 
 def test_translation_part_uses_V(rng):

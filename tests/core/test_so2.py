@@ -6,22 +6,9 @@ import scipy.linalg
 
 from core import so2
 from sampling import (
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    ROUND_TRIP_ATOL,
-    angles,
-    assert_close,
-    assert_finite,
-    exp_series,
-    expect_shape_error,
-    expect_value_error,
-    map_matrices,
-    random_gl,
-    real_logm,
-    shape_id,
-    skew2,
+    BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, ROUND_TRIP_ATOL, assert_close, assert_finite,
+    exp_series, expect_shape_error, expect_value_error, map_matrices, random_gl, real_logm,
+    shape_id, signed_angles, skew2,
 )
 
 # Orthogonality and det of exp(theta): a couple of roundings of O(1) numbers.
@@ -29,11 +16,6 @@ ORTHO_ATOL = 1e-14
 
 shapes = pytest.mark.parametrize("shape", BATCH_SHAPES, ids=shape_id)
 ANGLE_KINDS_2D = ("generic", "zero", "near_zero", "near_pi")
-
-
-def signed_angles(rng, kind, shape):
-    """Angles of the kind with a random sign: 2D angles are signed, the kinds give |theta|."""
-    return angles(rng, kind, shape) * rng.choice([-1.0, 1.0], size=shape)
 
 
 def test_exp_by_hand():
@@ -57,22 +39,6 @@ def test_exp_is_a_proper_rotation(rng, shape):
     R = so2.exp(rng.uniform(-10, 10, size=shape))
     assert_close(np.swapaxes(R, -1, -2) @ R, np.broadcast_to(np.eye(2), R.shape), ORTHO_ATOL)
     assert_close(np.linalg.det(R), np.ones(shape), ORTHO_ATOL)
-
-
-@shapes
-def test_exponential_law_adds_angles(rng, shape):
-    theta = rng.uniform(-np.pi, np.pi, size=shape)
-    s, t = rng.uniform(-2, 2, size=2)
-    assert_close(so2.exp(s * theta) @ so2.exp(t * theta), so2.exp((s + t) * theta), ROUND_TRIP_ATOL)
-
-
-@pytest.mark.parametrize("kind", ANGLE_KINDS_2D)
-@shapes
-def test_log_inverts_exp(rng, kind, shape):
-    theta = signed_angles(rng, kind, shape)
-    result = so2.log(so2.exp(theta))
-    assert result.shape == shape
-    assert_close(result, theta, ROUND_TRIP_ATOL)
 
 
 @shapes

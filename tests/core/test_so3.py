@@ -9,30 +9,10 @@ import scipy.linalg
 
 from core import so3
 from sampling import (
-    ANGLE_KINDS,
-    ARITH_ATOL,
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    LOGM_KINDS,
-    PRINCIPAL_KINDS,
-    ROUND_TRIP_ATOL,
-    angles,
-    assert_close,
-    assert_finite,
-    exp_series,
-    expect_shape_error,
-    expect_value_error,
-    hat,
-    map_matrices,
-    mixed_rotation_vectors,
-    real_logm,
-    rotation_matrices,
-    rotation_vectors,
-    scipy_rotvec_to_matrix,
-    shape_id,
-    unit_vectors,
+    ANGLE_KINDS, ARITH_ATOL, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, LOGM_KINDS,
+    ROUND_TRIP_ATOL, angles, assert_close, assert_finite, exp_series, expect_shape_error,
+    expect_value_error, hat, map_matrices, mixed_rotation_vectors, real_logm, rotation_matrices,
+    rotation_vectors, scipy_rotvec_to_matrix, shape_id, unit_vectors,
 )
 
 # Orthogonality and det of a computed rotation: a handful of roundings of O(1) terms.
@@ -133,25 +113,6 @@ def test_exp_is_a_proper_rotation(rng, kind, shape):
     assert_close(np.linalg.det(R), np.ones(shape), ORTHO_ATOL)
 
 
-@all_kinds
-@shapes
-def test_exp_inverse_is_exp_of_negative(rng, kind, shape):
-    omega = rotation_vectors(rng, kind, shape)
-    R = so3.exp(omega)
-    eye = np.broadcast_to(np.eye(3), shape + (3, 3))
-    assert_close(so3.exp(-omega) @ R, eye, ORTHO_ATOL)
-    assert_close(so3.exp(-omega), np.swapaxes(R, -1, -2), ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_exponential_law(rng, kind, shape):
-    # Course section 12: exp(sA) exp(tA) = exp((s + t) A).
-    omega = rotation_vectors(rng, kind, shape)
-    s, t = rng.uniform(-1.5, 1.5, size=2)
-    assert_close(so3.exp(s * omega) @ so3.exp(t * omega), so3.exp((s + t) * omega), ROUND_TRIP_ATOL)
-
-
 # --- log -------------------------------------------------------------------------------------
 
 
@@ -162,13 +123,6 @@ def test_log_of_identity_is_zero():
 def test_log_quarter_turn_by_hand():
     R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     assert_close(so3.log(R), np.array([0.0, 0.0, np.pi / 2]), HAND_ATOL)
-
-
-@pytest.mark.parametrize("kind", PRINCIPAL_KINDS)
-@shapes
-def test_log_inverts_exp_below_pi(rng, kind, shape):
-    omega = rotation_vectors(rng, kind, shape)
-    assert_close(so3.log(so3.exp(omega)), omega, ROUND_TRIP_ATOL)
 
 
 @shapes
@@ -190,16 +144,6 @@ def test_log_above_pi_is_principal(rng, shape):
     theta = np.linalg.norm(omega, axis=-1, keepdims=True)
     expected = omega - 2 * np.pi * omega / theta
     assert_close(so3.log(so3.exp(omega)), expected, ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_exp_inverts_log(rng, kind, shape):
-    R = rotation_matrices(rng, kind, shape)
-    omega = so3.log(R)
-    assert omega.shape == shape + (3,)
-    assert np.all(np.linalg.norm(omega, axis=-1) <= np.pi + ROUND_TRIP_ATOL)
-    assert_close(so3.exp(omega), R, ROUND_TRIP_ATOL)
 
 
 @pytest.mark.parametrize("kind", LOGM_KINDS)
@@ -250,22 +194,6 @@ def test_log_mixed_batch_is_principal_and_finite(rng):
 
 
 # --- group structure through the chart ---------------------------------------------------------
-
-
-@all_kinds
-@shapes
-def test_closure_log_of_a_product(rng, kind, shape):
-    R1 = rotation_matrices(rng, kind, shape)
-    R2 = rotation_matrices(rng, "generic", shape)
-    assert_close(so3.exp(so3.log(R1 @ R2)), R1 @ R2, ROUND_TRIP_ATOL)
-
-
-@shapes
-def test_associativity_through_log(rng, shape):
-    a, b, c = (so3.exp(rotation_vectors(rng, "generic", shape)) for _ in range(3))
-    left = so3.exp(so3.log(a @ b)) @ c
-    right = a @ so3.exp(so3.log(b @ c))
-    assert_close(left, right, ROUND_TRIP_ATOL)
 
 
 # --- log with a reference and nearest_branch ---------------------------------------------------

@@ -10,20 +10,9 @@ import scipy.linalg
 
 from core import sym
 from sampling import (
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    ROUND_TRIP_ATOL,
-    assert_close,
-    expect_value_error,
-    map_matrices,
-    random_orthogonal,
-    random_spd,
-    random_symmetric,
-    real_logm,
-    shape_id,
-    spd_from_eigen,
+    BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, ROUND_TRIP_ATOL, assert_close,
+    expect_value_error, eye, map_matrices, random_orthogonal, random_spd, random_symmetric,
+    real_logm, shape_id, spd_from_eigen,
 )
 
 # scipy.linalg.fractional_matrix_power agrees with an eigendecomposition to ~1e-14 on these
@@ -55,10 +44,6 @@ def special_symmetric(rng, n):
     # Exactly diagonal inputs (eigenvectors are the axes; off-diagonals exactly zero).
     out += [np.diag(lam) for lam in spectra[3:6]]
     return np.stack(out)
-
-
-def eye(shape, n):
-    return np.broadcast_to(np.eye(n), tuple(shape) + (n, n))
 
 
 # --- exp -------------------------------------------------------------------------------------
@@ -94,14 +79,6 @@ def test_exp_is_symmetric_positive_definite(rng, n, shape):
     assert np.all(np.linalg.eigvalsh(E) > 0)
 
 
-@sizes
-@shapes
-def test_exponential_law(rng, n, shape):
-    Y = random_symmetric(rng, shape, n)
-    s, t = rng.uniform(-1.5, 1.5, size=2)
-    assert_close(sym.exp(s * Y) @ sym.exp(t * Y), sym.exp((s + t) * Y), ROUND_TRIP_ATOL)
-
-
 # --- log -------------------------------------------------------------------------------------
 
 
@@ -113,20 +90,6 @@ def test_log_matches_logm(rng, n, shape):
     assert L.shape == shape + (n, n)
     assert_close(L, map_matrices(real_logm, S), LOGM_ATOL)
     assert_close(L, np.swapaxes(L, -1, -2), SYMMETRY_ATOL)
-
-
-@sizes
-@shapes
-def test_log_inverts_exp(rng, n, shape):
-    Y = random_symmetric(rng, shape, n)
-    assert_close(sym.log(sym.exp(Y)), Y, ROUND_TRIP_ATOL)
-
-
-@sizes
-@shapes
-def test_exp_inverts_log(rng, n, shape):
-    S = random_spd(rng, shape, n)
-    assert_close(sym.exp(sym.log(S)), S, ROUND_TRIP_ATOL)
 
 
 @sizes
@@ -201,14 +164,6 @@ def test_power_special_exponents(rng, n):
     assert_close(sym.power(S, 1.0), S, ROUND_TRIP_ATOL)
     assert_close(sym.power(S, -1.0), np.linalg.inv(S), ROUND_TRIP_ATOL)
     assert_close(sym.power(S, 2.0), S @ S, ROUND_TRIP_ATOL)
-
-
-@sizes
-@shapes
-def test_power_exponent_law(rng, n, shape):
-    S = random_spd(rng, shape, n)
-    s, t = rng.uniform(-1, 1, size=2)
-    assert_close(sym.power(S, s) @ sym.power(S, t), sym.power(S, s + t), ROUND_TRIP_ATOL)
 
 
 # --- bad input -------------------------------------------------------------------------------

@@ -12,12 +12,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from core import morph
-from sampling import (
-    ROUND_TRIP_ATOL,
-    assert_close,
-    rotation_angle,
-    scipy_rotvec_to_matrix,
-)
+from sampling import ROUND_TRIP_ATOL, assert_close, rotation_angle, scipy_rotvec_to_matrix
 
 # The rotations are rebuilt from (phi, axis, psi) through two exponentials of O(pi) vectors;
 # log near a half turn loses a little (the axis comes from a symmetric part), so allow 100x a
