@@ -33,22 +33,21 @@ NEAR = 1e-8
 # eps / (pi - theta)) stays near 1e-12.
 GENERIC_MARGIN = 1e-3
 
-# Absolute tolerance of exp/log round trips on unit-scale inputs: the issue's requirement.
-# Float64 arithmetic on O(1) numbers with O(10) operations gives ~1e-15, so 1e-12 still fails
-# any formula that loses accuracy (e.g. arccos near pi loses ~1e-8).
-ROUND_TRIP_ATOL = 1e-12
-# Hand-computed O(1) results (exact formulas, no series): a few ulps (eps = 2.2e-16), so an
-# exact evaluation passes and any approximation fails.
-HAND_ATOL = 1e-15
-# A handful of additions and multiplications of O(1) numbers (cross products, recombining a
-# split, composing homogeneous matrices): tens of ulps.
-ARITH_ATOL = 1e-14
-# Agreement with scipy.linalg.expm: expm is accurate to a few ulps on these inputs, so the same
-# budget as a round trip applies.
-EXPM_ATOL = 1e-12
-# Agreement with scipy.linalg.logm away from pi: logm's own error grows like eps / (pi - theta),
-# measured at 2e-12 for pi - theta = 1e-3, so allow 50x that.
-LOGM_ATOL = 1e-10
+# Absolute tolerances shared by the core tests (eps = 2.2e-16; inputs are unit-scale):
+#
+# - ROUND_TRIP_ATOL: exp/log round trips, the issue's requirement. O(10) float64 operations on
+#   O(1) numbers give ~1e-15, so 1e-12 still fails any formula that loses accuracy (arccos
+#   near pi loses ~1e-8).
+# - HAND_ATOL: hand-computed results of exact formulas (no series): a few ulps, so an exact
+#   evaluation passes and any approximation fails.
+# - ARITH_ATOL: a handful of additions and multiplications (cross products, recombining a
+#   split, composing homogeneous matrices): tens of ulps.
+# - EXPM_ATOL: agreement with scipy.linalg.expm, itself accurate to a few ulps here: the
+#   round-trip budget.
+# - LOGM_ATOL: agreement with scipy.linalg.logm away from pi; logm's own error grows like
+#   eps / (pi - theta), measured 2e-12 at pi - theta = 1e-3, so 50x that.
+ROUND_TRIP_ATOL, HAND_ATOL, ARITH_ATOL = 1e-12, 1e-15, 1e-14
+EXPM_ATOL, LOGM_ATOL = 1e-12, 1e-10
 # The largest imaginary part accepted from logm before taking its real part.
 LOGM_IMAG_ATOL = 1e-10
 
@@ -203,20 +202,9 @@ def quat_from_axis_angle(theta, u):
 
 
 def hamilton(p, q):
-    """Hamilton product written out by components (w first), as an oracle."""
-    p = np.asarray(p, dtype=float)
-    q = np.asarray(q, dtype=float)
-    pw, px, py, pz = np.moveaxis(p, -1, 0)
-    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ],
-        axis=-1,
-    )
+    """Hamilton products p q (w first) as the matrix-vector product L(p) q: an oracle written
+    apart from the component formula of ``core.quaternion.multiply``."""
+    return np.einsum("...ij,...j->...i", quat_left_matrix(p), np.asarray(q, dtype=float))
 
 
 def quat_left_matrix(q):
@@ -421,6 +409,14 @@ def expect_shape_error(func, args, expected_digit, bad=None):
     message = str(info.value)
     assert "expected" in message.lower(), f"message does not say what was expected: {message!r}"
     assert str(expected_digit) in message, f"message does not name the shape: {message!r}"
+    return message
+
+
+def expect_square_error(func, bad):
+    """Call ``func(bad)`` on a non-square input and require a ValueError that says it expected
+    square matrices (naming a shape such as (..., n, n) or (..., 3, 3))."""
+    message = expect_value_error(func, (bad,), must_contain="expected")
+    assert any(s in message for s in ("n, n", "2, 2", "3, 3", "square")), message
     return message
 
 

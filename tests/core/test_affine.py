@@ -35,6 +35,11 @@ def scipy_psi(A):
     return X, Y
 
 
+def affine_maps(rng, shape, n):
+    """Maps (A, b) with det A > 0 (condition <= 4) and unit-scale translations."""
+    return random_gl(rng, shape, n), rng.normal(size=tuple(shape) + (n,))
+
+
 def transpose(M):
     return np.swapaxes(M, -1, -2)
 
@@ -156,8 +161,7 @@ def test_blend_matches_parameter_space_sum(rng, n, shape):
 @sizes
 @shapes
 def test_blend_of_identity_and_a_map_is_interpolation(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     for t in (0.0, 0.3, 1.0, 1.7, -0.4):
         maps = np.stack([eye(shape, n), A], axis=-3)
         translations = np.stack([np.zeros(shape + (n,)), b], axis=-2)
@@ -171,8 +175,7 @@ def test_blend_of_identity_and_a_map_is_interpolation(rng, n, shape):
 @sizes
 @shapes
 def test_interpolate_endpoints(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     A0, b0 = affine.interpolate(A, b, 0.0)
     assert_close(A0, eye(shape, n), ROUND_TRIP_ATOL)
     assert_close(b0, np.zeros(shape + (n,)), 0.0)
@@ -184,8 +187,7 @@ def test_interpolate_endpoints(rng, n, shape):
 @sizes
 @shapes
 def test_interpolate_matches_expm_of_scaled_parameters(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     t = float(rng.uniform(-1, 2))
     params = [scipy_psi(a) for a in A.reshape(-1, n, n)]
     expected = np.stack(
@@ -199,8 +201,7 @@ def test_interpolate_matches_expm_of_scaled_parameters(rng, n, shape):
 @sizes
 @shapes
 def test_interpolate_with_per_element_times(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     t = rng.uniform(-1, 2, size=shape)
     A_t, b_t = affine.interpolate(A, b, t)
     assert A_t.shape == shape + (n, n)
@@ -249,8 +250,7 @@ def test_split_stretch_of_pure_scale(n):
 @sizes
 @shapes
 def test_to_matrix_layout_and_round_trip(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     M = affine.to_matrix(A, b)
     assert M.shape == shape + (n + 1, n + 1)
     assert_close(M[..., :n, :n], A, 0.0)

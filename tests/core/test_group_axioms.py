@@ -23,15 +23,17 @@ from typing import Callable, Optional
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from core import affine, quaternion, se3, so2, so3, sym
 from core import dual_quaternion as dq
 from sampling import (
-    ANGLE_KINDS, BATCH_SHAPES, PRINCIPAL_KINDS, ROUND_TRIP_ATOL, angles, assert_close, dq_identity,
-    dq_of_rigid, eye, random_gl, random_orthogonal, random_rigid, random_spd, random_symmetric,
-    rotation_matrices, rotation_quaternions, rotation_vectors, rotations_2d,
-    scipy_quat_wxyz_to_matrix, shape_id, signed_angles, skew_params, spd_from_eigen, twists,
-    unit_vectors,
+    ANGLE_KINDS, BATCH_SHAPES, EXPM_ATOL, LOGM_ATOL, LOGM_KINDS, PRINCIPAL_KINDS, ROUND_TRIP_ATOL,
+    angles, assert_close, dq_identity, dq_of_rigid, exp_series, eye, hat, map_matrices,
+    quat_left_matrix, random_gl, random_orthogonal, random_rigid, random_spd, random_symmetric,
+    real_logm, rotation_matrices, rotation_quaternions, rotation_vectors, rotations_2d,
+    scipy_quat_wxyz_to_matrix, shape_id, signed_angles, skew2, skew_params, spd_from_eigen,
+    twist_matrix, twists, unit_vectors,
 )
 
 # Products, inverses and identities of O(1) elements: a few roundings per entry.
@@ -49,11 +51,13 @@ CHART_ATOL = 10 * ROUND_TRIP_ATOL
 class Group:
     name: str
     element: Callable  # (rng, kind, shape) -> elements
-    kinds: tuple  # kinds of elements (rotation-angle kinds, or spectra for sym)
     identity: Callable  # shape -> identity elements
+    # Kinds of elements and of tangent vectors: rotation-angle kinds unless said otherwise
+    # (spectra for sym); principal_kinds lie inside the domain where log(exp(x)) == x.
+    kinds: tuple = ANGLE_KINDS
     tangent: Optional[Callable] = None  # (rng, kind, shape) -> tangent vectors
-    tangent_kinds: tuple = ()  # kinds of tangent vectors
-    principal_kinds: tuple = ()  # tangent kinds inside the domain where log(exp(x)) == x
+    tangent_kinds: tuple = ANGLE_KINDS
+    principal_kinds: tuple = PRINCIPAL_KINDS
     exp: Optional[Callable] = None
     log: Optional[Callable] = None
     in_principal_domain: Optional[Callable] = None  # log value -> bool array
@@ -62,12 +66,23 @@ class Group:
     adjoint: Optional[Callable] = None  # (g, x) -> Ad_g x with g exp(x) g^-1 = exp(Ad_g x)
     power: Optional[Callable] = None  # (g, t) -> g^t
     # The product under which exp(s x) exp(t x) = exp((s + t) x) and g^s g^t = g^(s+t) hold:
-    # the group's, or (sym) the matrix product of commuting SPD matrices; None where the law
-    # does not hold (affine: phi is not a homomorphism).
+    # the group's (the default), or (sym) the matrix product of commuting SPD matrices; None
+    # where the law does not hold (affine: phi is not a homomorphism).
     law_product: Optional[Callable] = None
     as_matrix: Optional[Callable] = None  # a homomorphism into matrices
+    # The matrix exponential: hat maps a tangent vector to its Lie algebra matrix, matrix maps
+    # an element to its matrix (the identity map for matrix groups), so that
+    # matrix(exp(x)) == expm(hat(x)) and hat(log(g)) == logm(matrix(g)).
+    hat: Optional[Callable] = None
+    matrix: Callable = lambda g: g
+    logm_kinds: tuple = LOGM_KINDS  # element kinds where scipy's logm is an accurate oracle
+    expm_atol: float = EXPM_ATOL
     same: Callable = assert_close  # (a, b, atol): equality of elements
     same_tangent: Callable = assert_close
+
+    def __post_init__(self):
+        if self.law_product is None and self.compose is not None:
+            object.__setattr__(self, "law_product", self.compose)
 
     def __repr__(self):
         return self.name
@@ -158,6 +173,8 @@ def _sym_group(n):
         inverse=np.linalg.inv,
         power=sym.power,
         law_product=np.matmul,
+        hat=lambda Y: Y,
+        logm_kinds=tuple(["generic"] + list(_SPECTRA)),
     )
 
 
@@ -189,8 +206,6 @@ def _affine_group(n):
         kinds=("generic",),
         identity=lambda shape: eye(shape, n + 1),
         tangent=tangent,
-        tangent_kinds=ANGLE_KINDS,
-        principal_kinds=PRINCIPAL_KINDS,
         exp=lambda params: affine.to_matrix(*affine.phi(*params)),
         log=lambda M: affine.psi(*affine.from_matrix(M)),
         in_principal_domain=in_principal_domain,
@@ -202,77 +217,70 @@ GROUPS = [
     Group(
         name="so2",
         element=lambda rng, kind, shape: rotations_2d(signed_angles(rng, kind, shape)),
-        kinds=ANGLE_KINDS,
         identity=lambda shape: eye(shape, 2),
         tangent=signed_angles,
-        tangent_kinds=ANGLE_KINDS,
-        principal_kinds=PRINCIPAL_KINDS,
         exp=so2.exp,
         log=so2.log,
         in_principal_domain=lambda theta: (theta > -np.pi) & (theta <= np.pi),
         compose=np.matmul,
-        law_product=np.matmul,
         inverse=_transpose,
         adjoint=lambda R, theta: theta,  # planar rotations commute
+        hat=skew2,
     ),
     Group(
         name="so3",
         element=rotation_matrices,
-        kinds=ANGLE_KINDS,
         identity=lambda shape: eye(shape, 3),
         tangent=rotation_vectors,
-        tangent_kinds=ANGLE_KINDS,
-        principal_kinds=PRINCIPAL_KINDS,
         exp=so3.exp,
         log=so3.log,
         in_principal_domain=lambda w: np.linalg.norm(w, axis=-1) <= np.pi + ROUND_TRIP_ATOL,
         compose=np.matmul,
-        law_product=np.matmul,
         inverse=_transpose,
         adjoint=_apply,  # R exp(w) R^T = exp(R w)
+        hat=hat,
     ),
     Group(
         name="se3",
         element=lambda rng, kind, shape: random_rigid(rng, kind, shape, translation_scale=3.0),
-        kinds=ANGLE_KINDS,
         identity=lambda shape: eye(shape, 4),
         tangent=twists,
-        tangent_kinds=ANGLE_KINDS,
-        principal_kinds=PRINCIPAL_KINDS,
         exp=se3.exp,
         log=se3.log,
         in_principal_domain=lambda xi: (np.linalg.norm(xi[..., :3], axis=-1)
                                         <= np.pi + ROUND_TRIP_ATOL),
         compose=np.matmul,
-        law_product=np.matmul,
         inverse=se3.inverse,
         adjoint=_se3_adjoint,
+        hat=twist_matrix,
     ),
     Group(
         name="quaternion",
         element=_quaternion_elements,
-        kinds=ANGLE_KINDS,
         identity=_identity_quaternion,
         tangent=_quaternion_tangents,
-        tangent_kinds=ANGLE_KINDS,
-        principal_kinds=PRINCIPAL_KINDS,
         exp=quaternion.exp,
         log=quaternion.log,
         in_principal_domain=lambda L: (np.linalg.norm(L[..., 1:], axis=-1)
                                        <= np.pi + ROUND_TRIP_ATOL),
         compose=quaternion.multiply,
-        law_product=quaternion.multiply,
         inverse=_quaternion_inverse,
         adjoint=_quaternion_adjoint,
         as_matrix=quaternion.as_matrix,
+        # L(q) p = q p maps quaternions onto 4x4 matrices (an algebra isomorphism), so
+        # L(exp q) = expm(L(q)); |exp q| <= e^2 here, so ten times the expm budget.
+        hat=quat_left_matrix,
+        matrix=quat_left_matrix,
+        # Elements carry a random sign: -q of a small rotation is near -|q|, where logm is
+        # ill-conditioned (a whole turn on S^3); generic angles keep 5e-4 away from it.
+        logm_kinds=("generic",),
+        expm_atol=10 * EXPM_ATOL,
     ),
     Group(
         name="dual_quaternion",
         element=_dq_elements,
-        kinds=ANGLE_KINDS,
         identity=dq_identity,
         compose=dq.multiply,
-        law_product=dq.multiply,
         inverse=dq.conjugate,
         # dq^t follows the hemisphere given; -d of a motion near the identity is a whole turn,
         # which has no screw (dq.power refuses it), so powers are taken on the hemisphere w >= 0.
@@ -299,12 +307,22 @@ def cases(groups, kinds_of):
 shapes = pytest.mark.parametrize("shape", BATCH_SHAPES, ids=shape_id)
 
 
+def axiom(*operations, kinds="kinds"):
+    """Run the test on (group, kind) for every group with ``operations``, each with its own
+    ``kinds`` (a Group field), over every batch shape."""
+    params = cases(groups_with(*operations), lambda g: getattr(g, kinds))
+
+    def decorate(test):
+        return pytest.mark.parametrize("group, kind", params)(shapes(test))
+
+    return decorate
+
+
 # --------------------------------------------------------------------------------------------
 # exp and log
 
 
-@pytest.mark.parametrize("group, kind", cases(groups_with("exp", "log"), lambda g: g.kinds))
-@shapes
+@axiom("exp", "log")
 def test_exp_inverts_log(rng, group, kind, shape):
     # Every element, angles at and past pi included: log lands in the principal domain and exp
     # brings the element back.
@@ -314,17 +332,31 @@ def test_exp_inverts_log(rng, group, kind, shape):
     group.same(group.exp(x), g, ROUND_TRIP_ATOL)
 
 
-@pytest.mark.parametrize("group, kind",
-                         cases(groups_with("exp", "log"), lambda g: g.principal_kinds))
-@shapes
+@axiom("exp", "log", kinds="principal_kinds")
 def test_log_inverts_exp_in_the_principal_domain(rng, group, kind, shape):
     x = group.tangent(rng, kind, shape)
     group.same_tangent(group.log(group.exp(x)), x, ROUND_TRIP_ATOL)
 
 
-@pytest.mark.parametrize("group", groups_with("exp", "compose"), ids=repr)
-@pytest.mark.parametrize("kind", ANGLE_KINDS)
-@shapes
+@axiom("hat", kinds="tangent_kinds")
+def test_exp_is_the_matrix_exponential(rng, group, kind, shape):
+    # Against scipy.linalg.expm of the Lie algebra matrix (so(2), so(3), se(3), symmetric, the
+    # quaternion's left multiplication), and against the Taylor series of course section 12
+    # (its 40th term is below 1e-27 for these |x| <= 3.5, far below the tolerance).
+    x = group.tangent(rng, kind, shape)
+    E = group.matrix(group.exp(x))
+    assert_close(E, map_matrices(scipy.linalg.expm, group.hat(x)), group.expm_atol)
+    assert_close(E, exp_series(group.hat(x)), group.expm_atol)
+
+
+@axiom("hat", kinds="logm_kinds")
+def test_log_is_the_matrix_logarithm(rng, group, kind, shape):
+    # Away from pi (where logm is accurate) the principal log is scipy.linalg.logm.
+    g = group.element(rng, kind, shape)
+    assert_close(group.hat(group.log(g)), map_matrices(real_logm, group.matrix(g)), LOGM_ATOL)
+
+
+@axiom("exp", "compose")
 def test_exp_of_log_of_a_product(rng, group, kind, shape):
     # Closure: the product of two elements is an element the chart reaches.
     a = group.element(rng, kind, shape)
@@ -332,9 +364,7 @@ def test_exp_of_log_of_a_product(rng, group, kind, shape):
     group.same(group.exp(group.log(group.compose(a, b))), group.compose(a, b), ROUND_TRIP_ATOL)
 
 
-@pytest.mark.parametrize("group, kind",
-                         cases(groups_with("exp", "law_product"), lambda g: g.tangent_kinds))
-@shapes
+@axiom("exp", "law_product", kinds="tangent_kinds")
 def test_exponential_law(rng, group, kind, shape):
     # Course section 12: exp(s x) exp(t x) = exp((s + t) x) (one-parameter subgroups).
     x = group.tangent(rng, kind, shape)
@@ -347,9 +377,7 @@ def test_exponential_law(rng, group, kind, shape):
 # inverse, identity, associativity
 
 
-@pytest.mark.parametrize("group, kind", cases(groups_with("inverse", "compose"),
-                                              lambda g: g.kinds))
-@shapes
+@axiom("inverse", "compose")
 def test_composing_with_the_inverse_gives_the_identity(rng, group, kind, shape):
     g = group.element(rng, kind, shape)
     g_inv = group.inverse(g)
@@ -359,9 +387,7 @@ def test_composing_with_the_inverse_gives_the_identity(rng, group, kind, shape):
     group.same(group.inverse(g_inv), g, GROUP_ATOL)
 
 
-@pytest.mark.parametrize("group, kind",
-                         cases(groups_with("inverse", "exp"), lambda g: g.tangent_kinds))
-@shapes
+@axiom("inverse", "exp", kinds="tangent_kinds")
 def test_inverse_of_exp_is_exp_of_minus(rng, group, kind, shape):
     x = group.tangent(rng, kind, shape)
     group.same(group.inverse(group.exp(x)), group.exp(-x), ROUND_TRIP_ATOL)
@@ -409,8 +435,7 @@ def test_conjugation_is_the_adjoint_action(rng, group, kind, shape):
     group.same(conjugated, group.exp(group.adjoint(g, x)), CHART_ATOL)
 
 
-@pytest.mark.parametrize("group, kind", cases(groups_with("as_matrix"), lambda g: g.kinds))
-@shapes
+@axiom("as_matrix")
 def test_as_matrix_is_a_homomorphism(rng, group, kind, shape):
     a = group.element(rng, kind, shape)
     b = group.element(rng, "generic", shape)
@@ -418,8 +443,7 @@ def test_as_matrix_is_a_homomorphism(rng, group, kind, shape):
                  group.as_matrix(a) @ group.as_matrix(b), GROUP_ATOL * 10)
 
 
-@pytest.mark.parametrize("group, kind", cases(groups_with("power"), lambda g: g.kinds))
-@shapes
+@axiom("power")
 def test_power_law(rng, group, kind, shape):
     # g^0 = 1, g^1 = g, g^s g^t = g^(s+t): the power is a one-parameter subgroup through g.
     g = group.element(rng, kind, shape)

@@ -12,8 +12,9 @@ from scipy.spatial.transform import Rotation
 
 from core import polar
 from sampling import (
-    BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, assert_close, expect_value_error, map_matrices,
-    random_gl, random_orthogonal, random_spd, shape_id, spd_from_eigen,
+    BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, assert_close, expect_square_error,
+    expect_value_error, map_matrices, random_gl, random_orthogonal, random_spd, shape_id,
+    spd_from_eigen,
 )
 
 # Orthogonality, det and symmetry of SVD-built factors of matrices with condition <= 4:
@@ -202,11 +203,7 @@ def test_rotation_is_the_nearest_one_by_optimisation(rng):
 @pytest.mark.parametrize("bad", [np.zeros((4, 5)), np.zeros(3), np.zeros((2, 3))],
                          ids=["4x5", "vector", "2x3"])
 def test_non_square_input_raises(bad):
-    with pytest.raises(ValueError) as info:
-        polar.decompose(bad)
-    message = str(info.value)
-    assert "expected" in message.lower(), message
-    assert any(s in message for s in ("n, n", "2, 2", "3, 3", "square")), message
+    expect_square_error(polar.decompose, bad)
 
 
 @pytest.mark.parametrize("bad_value", [np.nan, np.inf], ids=["nan", "inf"])

@@ -6,16 +6,15 @@ slerp (course section 23)."""
 
 import numpy as np
 import pytest
-import scipy.linalg
 from scipy.spatial.transform import Rotation, Slerp
 
 from core import quaternion
 from sampling import (
-    ANGLE_KINDS, ARITH_ATOL, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, ROUND_TRIP_ATOL, angles,
-    assert_close, assert_finite, expect_shape_error, expect_value_error, general_quaternions,
-    hamilton, map_matrices, quat_from_axis_angle, quat_left_matrix, quats_equal_up_to_sign,
-    rotation_angle, rotation_matrices, rotation_quaternions, scipy_matrix_to_quat_wxyz,
-    scipy_quat_wxyz_to_matrix, shape_id, unit_quaternions, unit_vectors,
+    ANGLE_KINDS, ARITH_ATOL, BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, angles, assert_close,
+    assert_finite, expect_shape_error, expect_value_error, general_quaternions, hamilton,
+    quat_from_axis_angle, quats_equal_up_to_sign, rotation_angle, rotation_matrices,
+    rotation_quaternions, scipy_matrix_to_quat_wxyz, scipy_quat_wxyz_to_matrix, shape_id,
+    unit_quaternions, unit_vectors,
 )
 
 # Products of O(1) quaternions: a few roundings.
@@ -84,9 +83,8 @@ def test_conjugate(rng, shape):
 @shapes
 def test_as_matrix_matches_scipy(rng, kind, shape):
     q = rotation_quaternions(rng, kind, shape)
-    R = quaternion.as_matrix(q)
-    assert R.shape == shape + (3, 3)
-    assert_close(R, scipy_quat_wxyz_to_matrix(q), ROUND_TRIP_ATOL)
+    # assert_close also checks the shape (..., 3, 3).
+    assert_close(quaternion.as_matrix(q), scipy_quat_wxyz_to_matrix(q), ROUND_TRIP_ATOL)
 
 
 @shapes
@@ -166,14 +164,6 @@ def test_exp_of_half_angle_vector_is_the_rotation(rng, kind, shape):
     rotvec = theta[..., None] * u
     expected_R = Rotation.from_rotvec(rotvec.reshape(-1, 3)).as_matrix().reshape(shape + (3, 3))
     assert_close(quaternion.as_matrix(q), expected_R, ROUND_TRIP_ATOL)
-
-
-@shapes
-def test_exp_matches_expm_of_left_multiplication(rng, shape):
-    # L(q) p = q p is an algebra isomorphism onto 4x4 matrices, so L(exp q) = expm(L(q)).
-    q = general_quaternions(rng, shape)
-    expected = map_matrices(scipy.linalg.expm, quat_left_matrix(q))
-    assert_close(quat_left_matrix(quaternion.exp(q)), expected, EXPM_ATOL * 10)  # |exp q| <= e^2
 
 
 @shapes

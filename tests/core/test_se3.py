@@ -5,14 +5,12 @@ and the course's conjugation identity (section 10)."""
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from core import se3, so3
 from sampling import (
-    ANGLE_KINDS, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, LOGM_KINDS, ROUND_TRIP_ATOL,
-    assert_close, exp_series, expect_shape_error, expect_value_error, hat, map_matrices,
-    random_rigid, real_logm, rigid, rotation_vectors, scipy_rotvec_to_matrix, shape_id,
-    twist_matrix, twists, unit_vectors,
+    ANGLE_KINDS, BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, assert_close, expect_shape_error,
+    expect_value_error, hat, rigid, rotation_vectors, scipy_rotvec_to_matrix, shape_id, twists,
+    unit_vectors,
 )
 
 # Products and inverses of O(1) rigid matrices: a few roundings per entry.
@@ -23,22 +21,6 @@ all_kinds = pytest.mark.parametrize("kind", ANGLE_KINDS)
 
 
 # --- exp -------------------------------------------------------------------------------------
-
-
-@all_kinds
-@shapes
-def test_exp_matches_expm_of_twist_matrix(rng, kind, shape):
-    xi = twists(rng, kind, shape)
-    T = se3.exp(xi)
-    assert T.shape == shape + (4, 4)
-    assert_close(T, map_matrices(scipy.linalg.expm, twist_matrix(xi)), EXPM_ATOL)
-
-
-@all_kinds
-@shapes
-def test_exp_equals_taylor_series(rng, kind, shape):
-    xi = twists(rng, kind, shape)
-    assert_close(se3.exp(xi), exp_series(twist_matrix(xi)), ROUND_TRIP_ATOL)
 
 
 @all_kinds
@@ -70,13 +52,6 @@ def test_exp_half_turn_screw_by_hand():
 
 def test_log_of_identity_is_zero():
     assert_close(se3.log(np.eye(4)), np.zeros(6), 0.0)
-
-
-@pytest.mark.parametrize("kind", LOGM_KINDS)
-@shapes
-def test_log_matches_logm_away_from_pi(rng, kind, shape):
-    T = random_rigid(rng, kind, shape)
-    assert_close(twist_matrix(se3.log(T)), map_matrices(real_logm, T), LOGM_ATOL)
 
 
 @pytest.mark.parametrize(

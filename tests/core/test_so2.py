@@ -2,13 +2,11 @@
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from core import so2
 from sampling import (
-    BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, ROUND_TRIP_ATOL, assert_close, assert_finite,
-    exp_series, expect_shape_error, expect_value_error, map_matrices, random_gl, real_logm,
-    shape_id, signed_angles, skew2,
+    BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, assert_close, assert_finite, expect_shape_error,
+    expect_value_error, random_gl, shape_id,
 )
 
 # Orthogonality and det of exp(theta): a couple of roundings of O(1) numbers.
@@ -21,17 +19,6 @@ ANGLE_KINDS_2D = ("generic", "zero", "near_zero", "near_pi")
 def test_exp_by_hand():
     assert_close(so2.exp(np.pi / 2), np.array([[0.0, -1.0], [1.0, 0.0]]), HAND_ATOL)
     assert_close(so2.exp(0.0), np.eye(2), 0.0)
-
-
-@pytest.mark.parametrize("kind", ANGLE_KINDS_2D)
-@shapes
-def test_exp_matches_expm_and_series(rng, kind, shape):
-    theta = signed_angles(rng, kind, shape)
-    R = so2.exp(theta)
-    assert R.shape == shape + (2, 2)
-    assert_close(R, map_matrices(scipy.linalg.expm, skew2(theta)), EXPM_ATOL)
-    # Course section 14: the series of the skew matrix sums to the cos/sin matrix.
-    assert_close(R, exp_series(skew2(theta)), ROUND_TRIP_ATOL)
 
 
 @shapes
@@ -66,13 +53,6 @@ def test_log_at_pi_from_exp():
         result = so2.log(so2.exp(theta))
         assert_finite(result)
         assert abs(abs(result) - np.pi) <= ROUND_TRIP_ATOL
-
-
-@shapes
-def test_log_matches_logm(rng, shape):
-    theta = rng.uniform(-np.pi + 1e-3, np.pi - 1e-3, size=shape)
-    R = so2.exp(theta)
-    assert_close(skew2(so2.log(R)), map_matrices(real_logm, R), LOGM_ATOL)
 
 
 @shapes

@@ -5,14 +5,12 @@ course's vector form of Rodrigues (section 5); never core itself."""
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from core import so3
 from sampling import (
-    ANGLE_KINDS, ARITH_ATOL, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, LOGM_KINDS,
-    ROUND_TRIP_ATOL, angles, assert_close, assert_finite, exp_series, expect_shape_error,
-    expect_value_error, hat, map_matrices, mixed_rotation_vectors, real_logm, rotation_matrices,
-    rotation_vectors, scipy_rotvec_to_matrix, shape_id, unit_vectors,
+    ANGLE_KINDS, ARITH_ATOL, BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, angles, assert_close,
+    assert_finite, expect_shape_error, expect_value_error, hat, mixed_rotation_vectors,
+    rotation_matrices, rotation_vectors, scipy_rotvec_to_matrix, shape_id, unit_vectors,
 )
 
 # Orthogonality and det of a computed rotation: a handful of roundings of O(1) terms.
@@ -67,25 +65,9 @@ def test_exp_of_zero_is_identity():
 
 @all_kinds
 @shapes
-def test_exp_matches_expm(rng, kind, shape):
-    omega = rotation_vectors(rng, kind, shape)
-    expected = map_matrices(scipy.linalg.expm, hat(omega))
-    assert_close(so3.exp(omega), expected, EXPM_ATOL)
-
-
-@all_kinds
-@shapes
 def test_exp_matches_scipy_rotation(rng, kind, shape):
     omega = rotation_vectors(rng, kind, shape)
     assert_close(so3.exp(omega), scipy_rotvec_to_matrix(omega), ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_rodrigues_equals_taylor_series(rng, kind, shape):
-    # Course section 16: the closed form is the sum of the exponential series.
-    omega = rotation_vectors(rng, kind, shape)
-    assert_close(so3.exp(omega), exp_series(hat(omega)), ROUND_TRIP_ATOL)
 
 
 @all_kinds
@@ -144,14 +126,6 @@ def test_log_above_pi_is_principal(rng, shape):
     theta = np.linalg.norm(omega, axis=-1, keepdims=True)
     expected = omega - 2 * np.pi * omega / theta
     assert_close(so3.log(so3.exp(omega)), expected, ROUND_TRIP_ATOL)
-
-
-@pytest.mark.parametrize("kind", LOGM_KINDS)
-@shapes
-def test_log_matches_logm_away_from_pi(rng, kind, shape):
-    R = rotation_matrices(rng, kind, shape)
-    expected = map_matrices(real_logm, R)
-    assert_close(so3.hat(so3.log(R)), expected, LOGM_ATOL)
 
 
 HALF_TURN_AXES = [

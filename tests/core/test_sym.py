@@ -10,9 +10,9 @@ import scipy.linalg
 
 from core import sym
 from sampling import (
-    BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, ROUND_TRIP_ATOL, assert_close,
+    BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, ROUND_TRIP_ATOL, assert_close, expect_square_error,
     expect_value_error, eye, map_matrices, random_orthogonal, random_spd, random_symmetric,
-    real_logm, shape_id, spd_from_eigen,
+    shape_id, spd_from_eigen,
 )
 
 # scipy.linalg.fractional_matrix_power agrees with an eigendecomposition to ~1e-14 on these
@@ -57,15 +57,6 @@ def test_exp_of_diagonal_is_elementwise():
 
 
 @sizes
-@shapes
-def test_exp_matches_expm(rng, n, shape):
-    Y = random_symmetric(rng, shape, n)
-    E = sym.exp(Y)
-    assert E.shape == shape + (n, n)
-    assert_close(E, map_matrices(scipy.linalg.expm, Y), EXPM_ATOL)
-
-
-@sizes
 def test_exp_matches_expm_on_repeated_eigenvalues(rng, n):
     Y = special_symmetric(rng, n)
     assert_close(sym.exp(Y), map_matrices(scipy.linalg.expm, Y), EXPM_ATOL)
@@ -80,16 +71,6 @@ def test_exp_is_symmetric_positive_definite(rng, n, shape):
 
 
 # --- log -------------------------------------------------------------------------------------
-
-
-@sizes
-@shapes
-def test_log_matches_logm(rng, n, shape):
-    S = random_spd(rng, shape, n)
-    L = sym.log(S)
-    assert L.shape == shape + (n, n)
-    assert_close(L, map_matrices(real_logm, S), LOGM_ATOL)
-    assert_close(L, np.swapaxes(L, -1, -2), SYMMETRY_ATOL)
 
 
 @sizes
@@ -174,11 +155,7 @@ def test_power_special_exponents(rng, n):
 @pytest.mark.parametrize("bad", [np.zeros((4, 5)), np.zeros(4), np.float64(1.0)],
                          ids=["4x5", "vector", "scalar"])
 def test_non_square_input_raises(func, bad):
-    with pytest.raises(ValueError) as info:
-        func(bad)
-    message = str(info.value)
-    assert "expected" in message.lower(), message
-    assert any(s in message for s in ("n, n", "2, 2", "3, 3", "square")), message
+    expect_square_error(func, bad)
 
 
 @pytest.mark.parametrize("bad_value", [np.nan, np.inf], ids=["nan", "inf"])
