@@ -128,9 +128,9 @@ def to_channels(M):
 
     Blender's channels hold ``T R diag(s)``. The rotation is the polar rotation and the scale
     the diagonal of the stretch in the rotated frame, the best diagonal fit; ``shear``
-    (...) is the largest off-diagonal stretch entry that the channels cannot hold (0 when the
-    path carries no shear, which is the case unless a rotation meets a non-uniform scale
-    change).
+    (...) is the largest off-diagonal stretch entry that the channels cannot hold. It is 0
+    along a ``path`` between keys that carry none: stretches diagonal in their own frames
+    (Blender's ``diag(s)``) stay diagonal when their logs are blended.
 
     Returns ``location (..., 3)``, ``rotation (..., 3, 3)``, ``scale (..., 3)``, ``shear (...)``.
     """

@@ -2,7 +2,8 @@
 parameter space (course section 19), for n = 2 and 3.
 
 Oracles: scipy.linalg.expm/logm applied to the defining formulas
-Y = 1/2 log(A^T A), X = log(A e^{-Y}), A = e^X e^Y."""
+Y = 1/2 log(A^T A), X = log(A e^{-Y}), A = e^X e^Y. The round trips psi o phi and phi o psi
+are in test_group_axioms.py."""
 
 import numpy as np
 import pytest

@@ -2,7 +2,10 @@
 
 Oracles: dual quaternions and matrices assembled here from scipy rotations and a
 component-wise Hamilton product; scipy.linalg.expm/logm for powers and ScLERP; core.se3 for
-the issue's ScLERP identity; a direct transcription of DLB (Kavan et al. 2008)."""
+the issue's ScLERP identity; a direct transcription of DLB (Kavan et al. 2008).
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest

@@ -1,8 +1,10 @@
 """core.quaternion (w, x, y, z): Hamilton product, conversions, exp/log and slerp.
 
 Oracles: a component-wise Hamilton product, scipy.spatial.transform (Rotation, Slerp) with the
-x, y, z, w order reordered, expm of the 4x4 left-multiplication matrix, and the sine form of
-slerp (course section 23)."""
+x, y, z, w order reordered, and the sine form of slerp (course section 23).
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest

@@ -1,7 +1,9 @@
 """core.se3: screw exp/log with xi = [omega, v] (rotation first) and the rigid inverse.
 
-Oracles: scipy.linalg.expm/logm of the 4x4 twist matrix, the Taylor series, numpy's inverse,
-and the course's conjugation identity (section 10)."""
+Oracles: hand-computed screws, the V formula and the course's conjugation identity (section 10).
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,7 @@
-"""core.so2: the 2D rotation exp(theta) and its angle log in (-pi, pi] (course sections 2, 14)."""
+"""core.so2: the 2D rotation exp(theta) and its angle log in (-pi, pi] (course sections 2, 14).
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest

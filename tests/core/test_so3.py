@@ -1,7 +1,10 @@
 """core.so3: hat/vee, Rodrigues exp, principal log and the branch-consistent log.
 
 Oracles: scipy.linalg.expm/logm, scipy.spatial.transform.Rotation, the Taylor series and the
-course's vector form of Rodrigues (section 5); never core itself."""
+course's vector form of Rodrigues (section 5); never core itself.
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest

@@ -2,7 +2,10 @@
 
 Oracles: scipy.linalg.expm/logm/fractional_matrix_power and the diagonal case of course
 section 13. Includes repeated and nearly repeated eigenvalues, where closed-form 3x3 eigen
-solvers lose accuracy."""
+solvers lose accuracy.
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest
