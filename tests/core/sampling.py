@@ -33,22 +33,21 @@ NEAR = 1e-8
 # eps / (pi - theta)) stays near 1e-12.
 GENERIC_MARGIN = 1e-3
 
-# Absolute tolerance of exp/log round trips on unit-scale inputs: the issue's requirement.
-# Float64 arithmetic on O(1) numbers with O(10) operations gives ~1e-15, so 1e-12 still fails
-# any formula that loses accuracy (e.g. arccos near pi loses ~1e-8).
-ROUND_TRIP_ATOL = 1e-12
-# Hand-computed O(1) results (exact formulas, no series): a few ulps (eps = 2.2e-16), so an
-# exact evaluation passes and any approximation fails.
-HAND_ATOL = 1e-15
-# A handful of additions and multiplications of O(1) numbers (cross products, recombining a
-# split, composing homogeneous matrices): tens of ulps.
-ARITH_ATOL = 1e-14
-# Agreement with scipy.linalg.expm: expm is accurate to a few ulps on these inputs, so the same
-# budget as a round trip applies.
-EXPM_ATOL = 1e-12
-# Agreement with scipy.linalg.logm away from pi: logm's own error grows like eps / (pi - theta),
-# measured at 2e-12 for pi - theta = 1e-3, so allow 50x that.
-LOGM_ATOL = 1e-10
+# Absolute tolerances shared by the core tests (eps = 2.2e-16; inputs are unit-scale):
+#
+# - ROUND_TRIP_ATOL: exp/log round trips, the issue's requirement. O(10) float64 operations on
+#   O(1) numbers give ~1e-15, so 1e-12 still fails any formula that loses accuracy (arccos
+#   near pi loses ~1e-8).
+# - HAND_ATOL: hand-computed results of exact formulas (no series): a few ulps, so an exact
+#   evaluation passes and any approximation fails.
+# - ARITH_ATOL: a handful of additions and multiplications (cross products, recombining a
+#   split, composing homogeneous matrices): tens of ulps.
+# - EXPM_ATOL: agreement with scipy.linalg.expm, itself accurate to a few ulps here: the
+#   round-trip budget.
+# - LOGM_ATOL: agreement with scipy.linalg.logm away from pi; logm's own error grows like
+#   eps / (pi - theta), measured 2e-12 at pi - theta = 1e-3, so 50x that.
+ROUND_TRIP_ATOL, HAND_ATOL, ARITH_ATOL = 1e-12, 1e-15, 1e-14
+EXPM_ATOL, LOGM_ATOL = 1e-12, 1e-10
 # The largest imaginary part accepted from logm before taking its real part.
 LOGM_IMAG_ATOL = 1e-10
 
@@ -203,20 +202,9 @@ def quat_from_axis_angle(theta, u):
 
 
 def hamilton(p, q):
-    """Hamilton product written out by components (w first), as an oracle."""
-    p = np.asarray(p, dtype=float)
-    q = np.asarray(q, dtype=float)
-    pw, px, py, pz = np.moveaxis(p, -1, 0)
-    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ],
-        axis=-1,
-    )
+    """Hamilton products p q (w first) as the matrix-vector product L(p) q: an oracle written
+    apart from the component formula of ``core.quaternion.multiply``."""
+    return np.einsum("...ij,...j->...i", quat_left_matrix(p), np.asarray(q, dtype=float))
 
 
 def quat_left_matrix(q):
@@ -338,6 +326,64 @@ def exp_series(M, terms=40):
 
 
 # --------------------------------------------------------------------------------------------
+# Samples of every group, shared by the per-group files and test_group_axioms.py
+
+
+def eye(shape, n):
+    """Identity matrices broadcast to a batch."""
+    return np.broadcast_to(np.eye(n), tuple(shape) + (n, n))
+
+
+def signed_angles(rng, kind, shape):
+    """Angles of the kind with a random sign: 2D angles are signed, the kinds give |theta|."""
+    return angles(rng, kind, shape) * rng.choice([-1.0, 1.0], size=shape)
+
+
+def rotations_2d(theta):
+    """[[cos, -sin], [sin, cos]] written out here, independent of ``core.so2``."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def twists(rng, kind, shape):
+    """xi = [omega, v] with omega of the kind and a unit-scale translation part."""
+    v = rng.normal(size=tuple(shape) + (3,))
+    return np.concatenate([rotation_vectors(rng, kind, shape), v], axis=-1)
+
+
+def rotation_quaternions(rng, kind, shape):
+    """Unit quaternions of rotations whose angle is of the kind, with a random overall sign."""
+    q = quat_from_axis_angle(angles(rng, kind, shape), unit_vectors(rng, shape))
+    return q * rng.choice([-1.0, 1.0], size=shape)[..., None]
+
+
+def general_quaternions(rng, shape):
+    """Non-unit quaternions with |q| in [0.5, 2]."""
+    return unit_quaternions(rng, shape) * rng.uniform(0.5, 2.0, size=tuple(shape) + (1,))
+
+
+def dq_of_rigid(T):
+    """[q, 1/2 (0, t) q] with q from scipy (w >= 0), the layout of ``core.dual_quaternion``."""
+    q = scipy_matrix_to_quat_wxyz(T[..., :3, :3])
+    q = np.where(q[..., :1] < 0, -q, q)
+    t = np.concatenate([np.zeros(T.shape[:-2] + (1,)), T[..., :3, 3]], axis=-1)
+    return np.stack([q, 0.5 * hamilton(t, q)], axis=-2)
+
+
+def dq_identity(shape=()):
+    out = np.zeros(tuple(shape) + (2, 4))
+    out[..., 0, 0] = 1.0
+    return out
+
+
+def skew_params(rng, kind, shape, n):
+    """so(n) matrices (n = 2, 3) whose rotation angle is of the given kind."""
+    if n == 3:
+        return hat(rotation_vectors(rng, kind, shape))
+    return skew2(signed_angles(rng, kind, shape))
+
+
+# --------------------------------------------------------------------------------------------
 # Error checks
 
 
@@ -363,6 +409,14 @@ def expect_shape_error(func, args, expected_digit, bad=None):
     message = str(info.value)
     assert "expected" in message.lower(), f"message does not say what was expected: {message!r}"
     assert str(expected_digit) in message, f"message does not name the shape: {message!r}"
+    return message
+
+
+def expect_square_error(func, bad):
+    """Call ``func(bad)`` on a non-square input and require a ValueError that says it expected
+    square matrices (naming a shape such as (..., n, n) or (..., 3, 3))."""
+    message = expect_value_error(func, (bad,), must_contain="expected")
+    assert any(s in message for s in ("n, n", "2, 2", "3, 3", "square")), message
     return message
 
 

@@ -2,7 +2,8 @@
 parameter space (course section 19), for n = 2 and 3.
 
 Oracles: scipy.linalg.expm/logm applied to the defining formulas
-Y = 1/2 log(A^T A), X = log(A e^{-Y}), A = e^X e^Y."""
+Y = 1/2 log(A^T A), X = log(A e^{-Y}), A = e^X e^Y. The round trips psi o phi and phi o psi
+are in test_group_axioms.py."""
 
 import numpy as np
 import pytest
@@ -10,25 +11,9 @@ import scipy.linalg
 
 from core import affine
 from sampling import (
-    ARITH_ATOL,
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    ROUND_TRIP_ATOL,
-    angles,
-    assert_close,
-    expect_shape_error,
-    expect_value_error,
-    hat,
-    map_matrices,
-    random_gl,
-    random_orthogonal,
-    random_symmetric,
-    real_logm,
-    rotation_vectors,
-    shape_id,
-    skew2,
+    ARITH_ATOL, BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, LOGM_ATOL, ROUND_TRIP_ATOL, assert_close,
+    expect_shape_error, expect_value_error, eye, map_matrices, random_gl, random_orthogonal,
+    random_symmetric, real_logm, shape_id, skew2, skew_params,
 )
 
 # Skewness of X and symmetry of Y from psi: both come out of eigen/log computations on O(1)
@@ -44,14 +29,6 @@ sizes = pytest.mark.parametrize("n", [2, 3])
 X_KINDS = pytest.mark.parametrize("kind", ["generic", "zero", "near_zero", "near_pi"])
 
 
-def skew_params(rng, kind, shape, n):
-    """so(n) matrices whose rotation angle is of the given kind."""
-    if n == 3:
-        return hat(rotation_vectors(rng, kind, shape))
-    sign = rng.choice([-1.0, 1.0], size=shape)
-    return skew2(sign * angles(rng, kind, shape))
-
-
 def scipy_psi(A):
     """Y = 1/2 logm(A^T A), X = logm(A expm(-Y)) for one matrix."""
     Y = 0.5 * real_logm(A.T @ A)
@@ -59,8 +36,9 @@ def scipy_psi(A):
     return X, Y
 
 
-def eye(shape, n):
-    return np.broadcast_to(np.eye(n), tuple(shape) + (n, n))
+def affine_maps(rng, shape, n):
+    """Maps (A, b) with det A > 0 (condition <= 4) and unit-scale translations."""
+    return random_gl(rng, shape, n), rng.normal(size=tuple(shape) + (n,))
 
 
 def transpose(M):
@@ -68,32 +46,6 @@ def transpose(M):
 
 
 # --- psi / phi -------------------------------------------------------------------------------
-
-
-@sizes
-@shapes
-def test_phi_inverts_psi(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
-    X, Y, b_out = affine.psi(A, b)
-    assert X.shape == Y.shape == shape + (n, n)
-    assert_close(b_out, b, 0.0)
-    A2, b2 = affine.phi(X, Y, b_out)
-    assert_close(A2, A, ROUND_TRIP_ATOL)
-    assert_close(b2, b, 0.0)
-
-
-@X_KINDS
-@sizes
-@shapes
-def test_psi_inverts_phi_below_pi(rng, kind, n, shape):
-    X = skew_params(rng, kind, shape, n)
-    Y = random_symmetric(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
-    X2, Y2, b2 = affine.psi(*affine.phi(X, Y, b))
-    assert_close(X2, X, ROUND_TRIP_ATOL)
-    assert_close(Y2, Y, ROUND_TRIP_ATOL)
-    assert_close(b2, b, 0.0)
 
 
 @sizes
@@ -210,8 +162,7 @@ def test_blend_matches_parameter_space_sum(rng, n, shape):
 @sizes
 @shapes
 def test_blend_of_identity_and_a_map_is_interpolation(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     for t in (0.0, 0.3, 1.0, 1.7, -0.4):
         maps = np.stack([eye(shape, n), A], axis=-3)
         translations = np.stack([np.zeros(shape + (n,)), b], axis=-2)
@@ -225,8 +176,7 @@ def test_blend_of_identity_and_a_map_is_interpolation(rng, n, shape):
 @sizes
 @shapes
 def test_interpolate_endpoints(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     A0, b0 = affine.interpolate(A, b, 0.0)
     assert_close(A0, eye(shape, n), ROUND_TRIP_ATOL)
     assert_close(b0, np.zeros(shape + (n,)), 0.0)
@@ -238,8 +188,7 @@ def test_interpolate_endpoints(rng, n, shape):
 @sizes
 @shapes
 def test_interpolate_matches_expm_of_scaled_parameters(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     t = float(rng.uniform(-1, 2))
     params = [scipy_psi(a) for a in A.reshape(-1, n, n)]
     expected = np.stack(
@@ -253,8 +202,7 @@ def test_interpolate_matches_expm_of_scaled_parameters(rng, n, shape):
 @sizes
 @shapes
 def test_interpolate_with_per_element_times(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     t = rng.uniform(-1, 2, size=shape)
     A_t, b_t = affine.interpolate(A, b, t)
     assert A_t.shape == shape + (n, n)
@@ -303,8 +251,7 @@ def test_split_stretch_of_pure_scale(n):
 @sizes
 @shapes
 def test_to_matrix_layout_and_round_trip(rng, n, shape):
-    A = random_gl(rng, shape, n)
-    b = rng.normal(size=shape + (n,))
+    A, b = affine_maps(rng, shape, n)
     M = affine.to_matrix(A, b)
     assert M.shape == shape + (n + 1, n + 1)
     assert_close(M[..., :n, :n], A, 0.0)

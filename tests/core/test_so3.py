@@ -1,38 +1,19 @@
 """core.so3: hat/vee, Rodrigues exp, principal log and the branch-consistent log.
 
 Oracles: scipy.linalg.expm/logm, scipy.spatial.transform.Rotation, the Taylor series and the
-course's vector form of Rodrigues (section 5); never core itself."""
+course's vector form of Rodrigues (section 5); never core itself.
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from core import so3
 from sampling import (
-    ANGLE_KINDS,
-    ARITH_ATOL,
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    LOGM_KINDS,
-    PRINCIPAL_KINDS,
-    ROUND_TRIP_ATOL,
-    angles,
-    assert_close,
-    assert_finite,
-    exp_series,
-    expect_shape_error,
-    expect_value_error,
-    hat,
-    map_matrices,
-    mixed_rotation_vectors,
-    real_logm,
-    rotation_matrices,
-    rotation_vectors,
-    scipy_rotvec_to_matrix,
-    shape_id,
-    unit_vectors,
+    ANGLE_KINDS, ARITH_ATOL, BATCH_SHAPES, HAND_ATOL, ROUND_TRIP_ATOL, angles, assert_close,
+    assert_finite, expect_shape_error, expect_value_error, hat, mixed_rotation_vectors,
+    rotation_matrices, rotation_vectors, scipy_rotvec_to_matrix, shape_id, unit_vectors,
 )
 
 # Orthogonality and det of a computed rotation: a handful of roundings of O(1) terms.
@@ -87,25 +68,9 @@ def test_exp_of_zero_is_identity():
 
 @all_kinds
 @shapes
-def test_exp_matches_expm(rng, kind, shape):
-    omega = rotation_vectors(rng, kind, shape)
-    expected = map_matrices(scipy.linalg.expm, hat(omega))
-    assert_close(so3.exp(omega), expected, EXPM_ATOL)
-
-
-@all_kinds
-@shapes
 def test_exp_matches_scipy_rotation(rng, kind, shape):
     omega = rotation_vectors(rng, kind, shape)
     assert_close(so3.exp(omega), scipy_rotvec_to_matrix(omega), ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_rodrigues_equals_taylor_series(rng, kind, shape):
-    # Course section 16: the closed form is the sum of the exponential series.
-    omega = rotation_vectors(rng, kind, shape)
-    assert_close(so3.exp(omega), exp_series(hat(omega)), ROUND_TRIP_ATOL)
 
 
 @all_kinds
@@ -133,25 +98,6 @@ def test_exp_is_a_proper_rotation(rng, kind, shape):
     assert_close(np.linalg.det(R), np.ones(shape), ORTHO_ATOL)
 
 
-@all_kinds
-@shapes
-def test_exp_inverse_is_exp_of_negative(rng, kind, shape):
-    omega = rotation_vectors(rng, kind, shape)
-    R = so3.exp(omega)
-    eye = np.broadcast_to(np.eye(3), shape + (3, 3))
-    assert_close(so3.exp(-omega) @ R, eye, ORTHO_ATOL)
-    assert_close(so3.exp(-omega), np.swapaxes(R, -1, -2), ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_exponential_law(rng, kind, shape):
-    # Course section 12: exp(sA) exp(tA) = exp((s + t) A).
-    omega = rotation_vectors(rng, kind, shape)
-    s, t = rng.uniform(-1.5, 1.5, size=2)
-    assert_close(so3.exp(s * omega) @ so3.exp(t * omega), so3.exp((s + t) * omega), ROUND_TRIP_ATOL)
-
-
 # --- log -------------------------------------------------------------------------------------
 
 
@@ -162,13 +108,6 @@ def test_log_of_identity_is_zero():
 def test_log_quarter_turn_by_hand():
     R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     assert_close(so3.log(R), np.array([0.0, 0.0, np.pi / 2]), HAND_ATOL)
-
-
-@pytest.mark.parametrize("kind", PRINCIPAL_KINDS)
-@shapes
-def test_log_inverts_exp_below_pi(rng, kind, shape):
-    omega = rotation_vectors(rng, kind, shape)
-    assert_close(so3.log(so3.exp(omega)), omega, ROUND_TRIP_ATOL)
 
 
 @shapes
@@ -190,24 +129,6 @@ def test_log_above_pi_is_principal(rng, shape):
     theta = np.linalg.norm(omega, axis=-1, keepdims=True)
     expected = omega - 2 * np.pi * omega / theta
     assert_close(so3.log(so3.exp(omega)), expected, ROUND_TRIP_ATOL)
-
-
-@all_kinds
-@shapes
-def test_exp_inverts_log(rng, kind, shape):
-    R = rotation_matrices(rng, kind, shape)
-    omega = so3.log(R)
-    assert omega.shape == shape + (3,)
-    assert np.all(np.linalg.norm(omega, axis=-1) <= np.pi + ROUND_TRIP_ATOL)
-    assert_close(so3.exp(omega), R, ROUND_TRIP_ATOL)
-
-
-@pytest.mark.parametrize("kind", LOGM_KINDS)
-@shapes
-def test_log_matches_logm_away_from_pi(rng, kind, shape):
-    R = rotation_matrices(rng, kind, shape)
-    expected = map_matrices(real_logm, R)
-    assert_close(so3.hat(so3.log(R)), expected, LOGM_ATOL)
 
 
 HALF_TURN_AXES = [
@@ -250,22 +171,6 @@ def test_log_mixed_batch_is_principal_and_finite(rng):
 
 
 # --- group structure through the chart ---------------------------------------------------------
-
-
-@all_kinds
-@shapes
-def test_closure_log_of_a_product(rng, kind, shape):
-    R1 = rotation_matrices(rng, kind, shape)
-    R2 = rotation_matrices(rng, "generic", shape)
-    assert_close(so3.exp(so3.log(R1 @ R2)), R1 @ R2, ROUND_TRIP_ATOL)
-
-
-@shapes
-def test_associativity_through_log(rng, shape):
-    a, b, c = (so3.exp(rotation_vectors(rng, "generic", shape)) for _ in range(3))
-    left = so3.exp(so3.log(a @ b)) @ c
-    right = a @ so3.exp(so3.log(b @ c))
-    assert_close(left, right, ROUND_TRIP_ATOL)
 
 
 # --- log with a reference and nearest_branch ---------------------------------------------------

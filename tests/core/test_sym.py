@@ -2,7 +2,10 @@
 
 Oracles: scipy.linalg.expm/logm/fractional_matrix_power and the diagonal case of course
 section 13. Includes repeated and nearly repeated eigenvalues, where closed-form 3x3 eigen
-solvers lose accuracy."""
+solvers lose accuracy.
+
+The group axioms (exp/log round trips, inverse, composition, adjoint, exp = expm = Taylor
+series, log = logm) are in test_group_axioms.py."""
 
 import numpy as np
 import pytest
@@ -10,20 +13,9 @@ import scipy.linalg
 
 from core import sym
 from sampling import (
-    BATCH_SHAPES,
-    EXPM_ATOL,
-    HAND_ATOL,
-    LOGM_ATOL,
-    ROUND_TRIP_ATOL,
-    assert_close,
-    expect_value_error,
-    map_matrices,
-    random_orthogonal,
-    random_spd,
-    random_symmetric,
-    real_logm,
-    shape_id,
-    spd_from_eigen,
+    BATCH_SHAPES, EXPM_ATOL, HAND_ATOL, ROUND_TRIP_ATOL, assert_close, expect_square_error,
+    expect_value_error, eye, map_matrices, random_orthogonal, random_spd, random_symmetric,
+    shape_id, spd_from_eigen,
 )
 
 # scipy.linalg.fractional_matrix_power agrees with an eigendecomposition to ~1e-14 on these
@@ -57,10 +49,6 @@ def special_symmetric(rng, n):
     return np.stack(out)
 
 
-def eye(shape, n):
-    return np.broadcast_to(np.eye(n), tuple(shape) + (n, n))
-
-
 # --- exp -------------------------------------------------------------------------------------
 
 
@@ -69,15 +57,6 @@ def test_exp_of_diagonal_is_elementwise():
     a, b, c = 0.3, -1.1, 0.8
     assert_close(sym.exp(np.diag([a, b, c])), np.diag(np.exp([a, b, c])), HAND_ATOL)
     assert_close(sym.exp(np.diag([a, b])), np.diag(np.exp([a, b])), HAND_ATOL)
-
-
-@sizes
-@shapes
-def test_exp_matches_expm(rng, n, shape):
-    Y = random_symmetric(rng, shape, n)
-    E = sym.exp(Y)
-    assert E.shape == shape + (n, n)
-    assert_close(E, map_matrices(scipy.linalg.expm, Y), EXPM_ATOL)
 
 
 @sizes
@@ -94,39 +73,7 @@ def test_exp_is_symmetric_positive_definite(rng, n, shape):
     assert np.all(np.linalg.eigvalsh(E) > 0)
 
 
-@sizes
-@shapes
-def test_exponential_law(rng, n, shape):
-    Y = random_symmetric(rng, shape, n)
-    s, t = rng.uniform(-1.5, 1.5, size=2)
-    assert_close(sym.exp(s * Y) @ sym.exp(t * Y), sym.exp((s + t) * Y), ROUND_TRIP_ATOL)
-
-
 # --- log -------------------------------------------------------------------------------------
-
-
-@sizes
-@shapes
-def test_log_matches_logm(rng, n, shape):
-    S = random_spd(rng, shape, n)
-    L = sym.log(S)
-    assert L.shape == shape + (n, n)
-    assert_close(L, map_matrices(real_logm, S), LOGM_ATOL)
-    assert_close(L, np.swapaxes(L, -1, -2), SYMMETRY_ATOL)
-
-
-@sizes
-@shapes
-def test_log_inverts_exp(rng, n, shape):
-    Y = random_symmetric(rng, shape, n)
-    assert_close(sym.log(sym.exp(Y)), Y, ROUND_TRIP_ATOL)
-
-
-@sizes
-@shapes
-def test_exp_inverts_log(rng, n, shape):
-    S = random_spd(rng, shape, n)
-    assert_close(sym.exp(sym.log(S)), S, ROUND_TRIP_ATOL)
 
 
 @sizes
@@ -203,14 +150,6 @@ def test_power_special_exponents(rng, n):
     assert_close(sym.power(S, 2.0), S @ S, ROUND_TRIP_ATOL)
 
 
-@sizes
-@shapes
-def test_power_exponent_law(rng, n, shape):
-    S = random_spd(rng, shape, n)
-    s, t = rng.uniform(-1, 1, size=2)
-    assert_close(sym.power(S, s) @ sym.power(S, t), sym.power(S, s + t), ROUND_TRIP_ATOL)
-
-
 # --- bad input -------------------------------------------------------------------------------
 
 
@@ -219,11 +158,7 @@ def test_power_exponent_law(rng, n, shape):
 @pytest.mark.parametrize("bad", [np.zeros((4, 5)), np.zeros(4), np.float64(1.0)],
                          ids=["4x5", "vector", "scalar"])
 def test_non_square_input_raises(func, bad):
-    with pytest.raises(ValueError) as info:
-        func(bad)
-    message = str(info.value)
-    assert "expected" in message.lower(), message
-    assert any(s in message for s in ("n, n", "2, 2", "3, 3", "square")), message
+    expect_square_error(func, bad)
 
 
 @pytest.mark.parametrize("bad_value", [np.nan, np.inf], ids=["nan", "inf"])
