@@ -43,8 +43,8 @@ def tree_depth(parent):
     return hops
 
 
-def spanning_forest(m, pairs, cost=None, root_key=None):
-    """Shortest-path trees of the face graph, one per connected component.
+def spanning_forest(m, pairs, cost=None, root_key=None, tree="shortest"):
+    """Spanning trees of the face graph, one per connected component.
 
     Parameters
     ----------
@@ -53,6 +53,10 @@ def spanning_forest(m, pairs, cost=None, root_key=None):
     cost : (k,) non-negative cost of crossing each pair, or None for hop counts; the trees
         follow the cheapest paths (e.g. the smallest rotation jumps)
     root_key : (m,) each tree's root is its face with the smallest key (None: the first face)
+    tree : "shortest" (shortest-path trees from the roots: breadth-first for hop counts) or
+        "minimum" (minimum spanning trees of the costs: every face is reached over the
+        cheapest crossings first, so the costliest, least reliable pairs are the ones left
+        out, as in quality-guided phase unwrapping)
 
     Returns
     -------
@@ -64,6 +68,12 @@ def spanning_forest(m, pairs, cost=None, root_key=None):
     # strictly before its child.
     weight = np.ones(len(pairs)) if cost is None else np.asarray(cost, np.float64) + 1e-9
     graph = sp.coo_matrix((weight, (i, j)), shape=(m, m)).tocsr()
+    if tree == "minimum":
+        # Shortest paths within a tree are the tree's own paths: the search below then gives
+        # the tree's parent pointers.
+        graph = csgraph.minimum_spanning_tree(graph.maximum(graph.T))
+    elif tree != "shortest":
+        raise ValueError(f"tree: expected 'shortest' or 'minimum', got {tree!r}")
     count, labels = csgraph.connected_components(graph, directed=False)
     key = np.zeros(m) if root_key is None else np.asarray(root_key, dtype=np.float64)
     order = np.lexsort((key, labels))

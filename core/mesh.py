@@ -48,6 +48,17 @@ def face_normals(V, F):
     return n / np.where(length > 0, length, 1.0)
 
 
+def face_quality(V, F):
+    """Shape quality of the faces, (m,): ``4 sqrt(3) area / sum of squared edge lengths``,
+    1 for an equilateral triangle, towards 0 for slivers, 0 for degenerate faces."""
+    p0, e1, e2 = _edges(V, F)
+    e3 = e2 - e1
+    squares = np.einsum("ij,ij->i", e1, e1) + np.einsum("ij,ij->i", e2, e2) + np.einsum(
+        "ij,ij->i", e3, e3)
+    doubled = np.linalg.norm(np.cross(e1, e2), axis=1)
+    return 2.0 * np.sqrt(3.0) * doubled / np.where(squares > 0, squares, 1.0)
+
+
 def degenerate_faces(V, F, rel_tol=1e-12):
     """Faces whose area is below ``rel_tol`` times the squared bounding-box diagonal (m,)."""
     diag2 = float(np.sum(np.ptp(V, axis=0) ** 2)) if len(V) else 0.0
@@ -125,6 +136,30 @@ def gradient(V, F):
     import igl
 
     return igl.grad(V, F).tocsr()
+
+
+def edge_band_excess(poses, V, F):
+    """How far each edge's length in ``V`` leaves the band of its lengths in ``poses``.
+
+    For every edge (``unique_edges``), the band is ``[min, max]`` of its lengths over the
+    sequence of (n, 3) ``poses``; the excess is ``l / max - 1`` above it, ``1 - l / min``
+    below it (inf for an edge that collapsed in every pose but not in ``V``), 0 inside.
+    Linear, geometric and rigid-aware interpolations of lengths stay in the band of their
+    keys; folds, spikes and tears do not. Returns (k,) with the edges of ``unique_edges(F)``.
+    """
+    V, F = check(V, F)
+    E = unique_edges(F)
+
+    def lengths(P):
+        P = np.asarray(P, dtype=np.float64)
+        return np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)
+
+    band = np.stack([lengths(P) for P in poses])
+    lo, hi, now = band.min(axis=0), band.max(axis=0), lengths(V)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        above = np.where(now > hi, now / hi - 1.0, 0.0)
+        below = np.where(now < lo, 1.0 - now / lo, 0.0)
+    return np.nan_to_num(np.maximum(above, below), nan=np.inf)
 
 
 def volume(V, F):

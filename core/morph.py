@@ -101,23 +101,37 @@ def _least_turns(labels, count, areas, angle, turns):
     return (best + extra)[labels].astype(np.float64)
 
 
-def consistent_twists(R, adjacency, areas, turns=0):
-    """Face rotations as a turn about their component's main axis and a small remainder.
+def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
+    """Face rotations on branches consistent over the face graph, as turns about axes and a
+    remainder: ``R_f = R_{a_f}(phi_f) exp(hat psi_f)``.
 
-    ``R_f = R_a(phi_f) Q_f``: ``a`` is the component's dominant rotation axis, ``phi_f`` the
-    face's turn about it (the swing-twist split), unwrapped over the face graph so neighbours
-    agree (Baxter et al.'s 2D angle unwrapping, about ``a``), shifted to the least total turn
-    plus the user's ``turns``; ``psi_f`` the rotation vector of the remainder, on the branch
-    nearest its neighbour's. When all faces turn about one axis, ``Q_f = I`` and
-    ``R_a(t phi_f)`` is ``exp(t X_f)``. When faces also tilt (a twisted bar's sides become
-    helicoids), no branch of ``log R_f`` lies near "a whole turn about the axis plus a tilt";
-    this split keeps both, so twists past a full turn do not fold.
+    Both liftings below walk one minimum spanning tree of the rotation jumps (each face takes
+    the branch nearest to its parent's, the most similar neighbours first, so the pairs left
+    out of the tree, where a branch cut can fall, are the least similar ones). Faces marked
+    unreliable (``reliable`` False: slivers and near-degenerate faces, whose rotation is
+    ill-defined) cost an extra pi to cross, so a turn is carried through them only where no
+    well-shaped path exists; they become leaves that follow their neighbours.
+
+    * Twist lifting (Baxter et al.'s angle unwrapping about the component's dominant axis
+      ``a``): ``phi_f`` the face's turn about ``a`` (the swing-twist split), ``psi_f`` the
+      remainder. When faces also tilt (a twisted bar's sides become helicoids), no branch of
+      ``log R_f`` lies near "a whole turn about the axis plus a tilt"; this split keeps both,
+      so twists past a full turn do not fold.
+    * Vector lifting: the rotation vector itself takes the nearest branch (``psi = 0``); right
+      for bodies whose parts turn about many axes (a collapsing horse), where the twist about
+      one axis is ill-conditioned for faces turning about a perpendicular one.
+
+    Each component takes the lifting whose half-way rotations ``R_f(1/2)`` jump least between
+    neighbours (summed over its reliable pairs): the interpolation the solve can follow with
+    the least tearing. Components with extra ``turns`` keep the twist lifting (its axis is
+    where the turns go). The twist lifting is then shifted to the least total turn plus the
+    user's ``turns``.
 
     Returns
     -------
     phi : (m,) turn angles about the axes
     psi : (m, 3) remainder rotation vectors
-    axes : (m, 3) each face's component axis
+    axes : (m, 3) each face's turn axis
     labels : (m,) component of each face
     """
     from . import quaternion
@@ -127,20 +141,28 @@ def consistent_twists(R, adjacency, areas, turns=0):
         return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
     omega = so3.log_trusted(R)
     theta = np.linalg.norm(omega, axis=-1)
-    # Trees that follow the smallest rotation jumps, rooted at each component's least
-    # rotated face (the natural reference).
-    count, labels, pred, levels = facegraph.spanning_forest(
-        m, adjacency, cost=_rotation_jumps(R, adjacency), root_key=theta)
+    i, j = adjacency[:, 0], adjacency[:, 1]
+    cost = _rotation_jumps(R, adjacency)
+    if reliable is not None:
+        cost = cost + np.pi * ((~reliable[i]).astype(np.float64) + ~reliable[j])
+    # Rooted at each component's least rotated face: the natural reference.
+    count, labels, pred, levels = facegraph.spanning_forest(m, adjacency, cost=cost,
+                                                            root_key=theta, tree="minimum")
     unit = omega / np.where(theta > 1e-12, theta, 1.0)[:, None]
+
+    # Twist lifting.
     dominant = _dominant_axes(labels, count, areas * theta * theta, unit)
     axes = dominant[labels]
     q = quaternion.from_matrix(R)
     phi = 2.0 * np.arctan2(np.sum(q[:, 1:] * axes, axis=1), q[:, 0])
     psi = so3.log_trusted(np.swapaxes(so3.exp(phi[:, None] * axes), -1, -2) @ R)
+    # Vector lifting.
+    lifted = omega.copy()
     for faces in levels[1:]:
         parent = pred[faces]
         phi[faces] += TWO_PI * np.round((phi[parent] - phi[faces]) / TWO_PI)
         psi[faces] = so3.nearest_branch(psi[faces], psi[parent])
+        lifted[faces] = so3.nearest_branch(lifted[faces], lifted[parent])
     # Orient each axis so its component turns positively about it: extra turns then add to
     # the turn the shapes show.
     heading = np.bincount(labels, weights=areas * phi, minlength=count)
@@ -148,7 +170,34 @@ def consistent_twists(R, adjacency, areas, turns=0):
     phi *= flip
     axes = axes * flip[:, None]
     phi += TWO_PI * _least_turns(labels, count, areas, phi, turns)
+
+    angle = np.linalg.norm(lifted, axis=1)
+    lifted_axes = np.where((angle > 0)[:, None], lifted / np.where(angle > 0, angle, 1.0)[:, None],
+                           axes)
+    pair_weight = np.ones(len(adjacency)) if reliable is None else (reliable[i] & reliable[j])
+
+    def tearing(half_rotations):
+        return np.bincount(labels[i], weights=pair_weight * _rotation_jumps(half_rotations,
+                                                                            adjacency),
+                           minlength=count)
+
+    twist_tear = tearing(so3.exp(0.5 * phi[:, None] * axes) @ so3.exp(0.5 * psi))
+    vector_tear = tearing(so3.exp(0.5 * lifted))
+    extra = np.broadcast_to(np.asarray(turns, dtype=np.int64), (count,)) != 0
+    vector = (vector_tear < twist_tear * (1.0 - 1e-9)) & ~extra
+    if np.any(vector):
+        use = vector[labels]
+        phi = np.where(use, angle, phi)
+        axes = np.where(use[:, None], lifted_axes, axes)
+        psi = np.where(use[:, None], 0.0, psi)
     return phi, psi, axes, labels
+
+
+# A face whose shape quality (``mesh.face_quality``, 1 for equilateral) is below this in either
+# key, or whose map stretches one direction this many times more than another, has an
+# ill-defined rotation: rotation consistency crosses it last.
+_SLIVER_QUALITY = 0.05
+_SLIVER_CONDITION = 50.0
 
 
 def face_twist_parameters(source, target, faces, rotation_consistency=True, turns=0,
@@ -165,8 +214,11 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
         before_svd()  # e.g. start a factorisation that can run beside the SVD
     R, sigma, Q = polar.decompose_spectral(A)
     if rotation_consistency:
+        reliable = ((mesh.face_quality(source, faces) >= _SLIVER_QUALITY)
+                    & (mesh.face_quality(target, faces) >= _SLIVER_QUALITY)
+                    & (sigma[:, -1] * _SLIVER_CONDITION > sigma[:, 0]))
         phi, psi, axes, labels = consistent_twists(
-            R, mesh.face_adjacency(faces), mesh.face_areas(source, faces), turns)
+            R, mesh.face_adjacency(faces), mesh.face_areas(source, faces), turns, reliable)
     else:
         omega = so3.log_trusted(R)
         phi = np.linalg.norm(omega, axis=-1)
@@ -174,7 +226,8 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
                         [0.0, 0.0, 1.0])
         psi = np.zeros_like(omega)
         labels = np.zeros(len(faces), dtype=np.int64)
-    return phi, psi, axes, (np.log(sigma), Q), labels
+    # A direction collapsed in the target has sigma 0 (or -1e-17 from rounding).
+    return phi, psi, axes, (np.log(np.maximum(sigma, 1e-300)), Q), labels
 
 
 # ------------------------------------------------------------------ the shared solver
@@ -367,6 +420,30 @@ class _PartedKernel:
         return b
 
 
+# Stretches beyond 8x along a direction (or below 1/8) start blending from the geometric
+# ``sigma^t`` to the linear ``1 - t + t sigma``, fully linear beyond 32x: both move each
+# principal length monotonically between its two keys, but sigma^t of a direction that
+# collapses (a face flattened in the target, a mouth slit closing) is near 0 at once, and of a
+# sliver that opens 40x it stays small until late, so the solve pulls the neighbours apart.
+_LINEAR_FROM, _LINEAR_FULL = np.log(8.0), np.log(32.0)
+# Log-stretches of directions collapsed in the target are clamped here (e^-60 ~ 1e-26); the
+# linear branch carries them.
+_LOG_STRETCH_FLOOR = -60.0
+
+
+def _linear_share(mu):
+    """The share of the linear stretch path per principal log-stretch, C1 in |mu|."""
+    x = np.clip((np.abs(mu) - _LINEAR_FROM) / (_LINEAR_FULL - _LINEAR_FROM), 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _stretch_path(mu, t):
+    """Principal stretches at time t, (m, 3): ``sigma^t`` blended by ``_linear_share``."""
+    geometric = np.exp(t * np.maximum(mu, _LOG_STRETCH_FLOOR))
+    alpha = _linear_share(mu)
+    return geometric + alpha * ((1.0 - t) + t * np.exp(mu) - geometric)
+
+
 class _FrameKernel(_PartedKernel):
     """The right-hand side ``G^T M T(t)`` of a two-key morph at time t.
 
@@ -377,9 +454,10 @@ class _FrameKernel(_PartedKernel):
     ``sum_j c_j(t) B_j`` for the four products ``c_j`` of those sines and cosines and the
     fixed quaternions ``B_j = 1, u, a, a u`` -- so one small sum per face gives the whole
     rotation, exact for any number of turns (the matrix of a quaternion is quadratic in it,
-    so its sign does not matter). For "logexp" the stretch ``S(t) = E diag(e^(t mu)) E^T``
+    so its sign does not matter). For "logexp" the stretch ``S(t) = E diag(f(t)) E^T``
     has a fixed rotation E too: ``B_j E`` is folded in when binding, and
-    ``A_f(t) h_k = R(q(t)) (e^(t mu) * (E^T h_k))``. "linear_stretch" applies
+    ``A_f(t) h_k = R(q(t)) (f(t) * (E^T h_k))`` with ``f = sigma^t`` blended towards
+    ``1 - t + t sigma`` for extreme stretches (``_linear_share``). "linear_stretch" applies
     ``R(q(t))`` to ``(1 - t) h_k + t S h_k``.
     """
 
@@ -408,9 +486,13 @@ class _FrameKernel(_PartedKernel):
             E = E * np.where(_checks.det(E) < 0, -1.0, 1.0)[:, None, None]
             basis = quaternion.multiply(basis, quaternion.from_matrix(E)[None])
             vectors = np.einsum("mdi,kdm->ikm", E, h)  # E^T h_k, [eigen i, corner k, m]
-        self._split(field, np.float32 if m >= _FLOAT32_FACES else np.float64, {
-            "halves": halves, "basis": np.transpose(basis, (0, 2, 1)), "mu": mu.T,
-            "vectors": vectors})
+        alpha = _linear_share(mu)
+        self.blended = bool(np.any(alpha > 0))
+        arrays = {"halves": halves, "basis": np.transpose(basis, (0, 2, 1)),
+                  "mu": np.maximum(mu, _LOG_STRETCH_FLOOR).T, "vectors": vectors}
+        if self.blended and not self.linear:
+            arrays.update(alpha=alpha.T, sigma=np.exp(mu).T)
+        self._split(field, np.float32 if m >= _FLOAT32_FACES else np.float64, arrays)
 
     def _products(self, t, part):
         angles = t * part["halves"]
@@ -426,7 +508,10 @@ class _FrameKernel(_PartedKernel):
             Sh = (1 - t) * part["vectors"][0]
             Sh += t * part["vectors"][1]
             return np.einsum("cjn,kjn->ckn", R, Sh)
-        scaled = part["vectors"] * np.exp(t * part["mu"])[:, None]
+        factor = np.exp(t * part["mu"])
+        if "alpha" in part:
+            factor += part["alpha"] * ((1 - t) + t * part["sigma"] - factor)
+        scaled = part["vectors"] * factor[:, None]
         return np.einsum("cjn,jkn->ckn", R, scaled)  # (3 coordinates, 2 corners, n)
 
     def rhs(self, t):
@@ -483,7 +568,7 @@ class MorphPlan:
     def __init__(self, source, target, faces, interpolation, area_weighting, turns,
                  rotation_consistency, path_constraints, barycenter_paths, rel_tol):
         self.source, self.target = source, target
-        keep = _usable_faces((source, target), faces, rel_tol)
+        keep = _usable_faces((source,), faces, rel_tol)
         self.excluded_faces = int((~keep).sum())
         self.interpolation = interpolation
         self._rebuild = _Rebuild(source, faces, keep, area_weighting, path_constraints)
@@ -519,7 +604,7 @@ class MorphPlan:
         QT = np.swapaxes(Q, -1, -2)
         if self.interpolation == "linear_stretch":
             return R @ ((1.0 - t) * np.eye(3) + t * ((Q * np.exp(mu)[:, None, :]) @ QT))
-        return R @ ((Q * np.exp(t * mu)[:, None, :]) @ QT)
+        return R @ ((Q * _stretch_path(mu, t)[:, None, :]) @ QT)
 
     def rhs(self, t):
         """The right-hand side ``G^T M T(t)`` (n, 3) that ``evaluate`` solves with."""

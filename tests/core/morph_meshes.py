@@ -199,3 +199,93 @@ def wave(V, amplitude=0.3, wavelength=2.0):
     out[:, 2] += amplitude * np.sin(k * V[:, 0]) * (1.0 + 0.5 * V[:, 1])
     out[:, 1] *= 1.0 + 0.2 * np.cos(0.5 * k * V[:, 0])
     return out
+
+
+def slit_sheet(cells=24, rows=12, gap=1e-3, opening=40.0, jaw=0.0, jitter=3.0):
+    """A sheet with a mouth-like slit of sliver faces, and its target with the slit open.
+
+    A (cells x 2 rows) grid over [-1, 1] x [-1, 1] whose middle row of quads is squeezed to
+    ``gap`` times the cell height: a band of sliver triangles like the mouth slit of a
+    scanned face. In the target the middle third of the band opens into a lens (the lips move
+    apart until the slit is ``opening`` times as tall at its centre, the rows around follow),
+    the corners stay, and near the corners the lips sit a little lower or higher from one
+    vertex to the next (by a few gaps, as a scan's would), which turns some corner slivers
+    over: their maps read as half turns about axes in the sheet.
+
+    Returns ``(V, T, F)`` with the sheet in the XY plane; deterministic.
+    """
+    cell = 2.0 / rows
+    ys = np.concatenate([np.linspace(-1.0, -0.5 * gap * cell, rows // 2),
+                         np.linspace(0.5 * gap * cell, 1.0, rows // 2)])
+    xs = np.linspace(-1.0, 1.0, cells + 1)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    V = np.stack([X.ravel(), Y.ravel(), np.zeros(X.size)], axis=1)
+    ny = len(ys) - 1
+    F = fan_triangulate([(i * (ny + 1) + j, (i + 1) * (ny + 1) + j,
+                          (i + 1) * (ny + 1) + j + 1, i * (ny + 1) + j + 1)
+                         for i in range(cells) for j in range(ny)])
+    x, y = V[:, 0], V[:, 1]
+    lens = np.clip(1.0 - (x / 0.35) ** 2, 0.0, None)  # the open part of the mouth
+    half_gap = 0.5 * gap * cell
+    lift = (opening - 1.0) * half_gap * lens * np.exp(-np.abs(y) / (0.2 * cell))
+    T = V.copy()
+    T[:, 1] += np.sign(y) * lift
+    lip = np.abs(np.abs(y) - half_gap) < 1e-12
+    corner = lip & (np.abs(x) > 0.6)
+    column = np.round((x + 1.0) / 2.0 * cells).astype(np.int64)
+    T[corner, 1] -= (np.sign(y[corner]) * np.where(column[corner] % 2 == 0, jitter, -1.0)
+                     * half_gap)
+    # The jaw: the lower half turns about the slit's line by ``jaw`` radians, fading out
+    # towards the corners.
+    below = y < 0
+    turn = jaw * np.clip(1.0 - (x / 0.6) ** 2, 0.0, None)[below]
+    yy, zz = T[below, 1], T[below, 2]
+    T[below, 1], T[below, 2] = yy * np.cos(turn) - zz * np.sin(turn), yy * np.sin(turn) + zz * np.cos(turn)
+    T[:, 2] += 0.05 * np.cos(2.0 * x) * np.cos(1.5 * y)  # a gentle bulge, as a face has
+    return V, T, F
+
+
+def pupil_disc(around=24, dilation=1.5):
+    """An eye's iris and pupil as a flat disc of rings, and its target with the pupil
+    collapsed.
+
+    Rings at radii 1.0 (the iris's rim), 0.8, 0.6, 0.4 (the pupil's edge), 0.3, 0.2, 0.1 and
+    the centre. In the target the iris rings widen by ``dilation`` towards the rim and every
+    ring inside the pupil shrinks onto the centre (as a production rig's PupilDilate shape
+    does): the pupil's faces lose all area and its edges all length. Returns ``(V, T, F)``;
+    deterministic.
+    """
+    radii = np.array([1.0, 0.8, 0.6, 0.4, 0.3, 0.2, 0.1])
+    target_radii = np.array([1.0, 1.0 - 0.2 / dilation, 1.0 - 0.4 / dilation,
+                             1.0 - 0.6 / dilation, 0.0, 0.0, 0.0])
+    angle = np.arange(around) * (2.0 * np.pi / around)
+    ring = np.stack([np.cos(angle), np.sin(angle), np.zeros(around)], axis=1)
+    V = np.concatenate([(r * ring) for r in radii] + [np.zeros((1, 3))])
+    T = np.concatenate([(r * ring) for r in target_radii] + [np.zeros((1, 3))])
+    quads = [(k * around + j, k * around + (j + 1) % around,
+              (k + 1) * around + (j + 1) % around, (k + 1) * around + j)
+             for k in range(len(radii) - 1) for j in range(around)]
+    centre = len(radii) * around
+    inner = (len(radii) - 1) * around
+    fans = [(inner + j, inner + (j + 1) % around, centre) for j in range(around)]
+    F = fan_triangulate(quads + fans)
+    F = F[:, ::-1].copy()  # rings run inwards: flip so the disc faces +z
+    return V, T, F
+
+
+def swirl_tube(amplitude=2.6):
+    """A closed tube (capped, along z) and its target turned by a rotation field whose axis
+    swings from x to y and back along the tube, up to ``amplitude`` radians: parts of one
+    body turning about very different axes, as a collapsing or tumbling character's do. The
+    twist about any one axis is ill-conditioned for faces turning about a perpendicular one.
+    Returns ``(V, T, F)``; deterministic."""
+    V, F = capped_tube(radius=0.5, length=4.0, around=24, along=48)
+    z = V[:, 2] / 2.0
+    omega = np.zeros_like(V)
+    omega[:, 1] = amplitude * np.sin(1.5 * z)
+    omega[:, 0] = 0.8 * amplitude * np.cos(1.5 * z)
+    theta = np.linalg.norm(omega, axis=1, keepdims=True)
+    u = omega / np.where(theta > 0, theta, 1.0)
+    c, s = np.cos(theta), np.sin(theta)
+    T = V * c + np.cross(u, V) * s + u * np.sum(u * V, axis=1, keepdims=True) * (1.0 - c)
+    return V, T, F

@@ -650,22 +650,34 @@ def collapsed_corner_case():
     return V, T, F, corner
 
 
-def test_zero_area_face_in_the_target_is_excluded_and_reported():
+def test_a_face_that_collapses_in_the_target_is_kept_and_closes_gradually():
+    # A face flattened in the target still has a map (rank 2): it is kept, its collapsing
+    # direction follows the linear stretch path 1 - t + t sigma, so it closes gradually
+    # instead of at once (sigma^t is 0 for every t > 0).
     V, T, F, corner = collapsed_corner_case()
     plan = morph.bind(V, T, F)
-    assert plan.excluded_faces == 1
-    assert len(plan.warnings) == 1 and "1" in plan.warnings[0]
+    assert plan.excluded_faces == 0 and not plan.warnings
     scale = bbox_size(V, T)
     for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
-        X = plan.evaluate(t)
-        assert np.all(np.isfinite(X)), t
-        # The collapsed face's corner is in no usable face: it moves linearly.
-        np.testing.assert_allclose(X[corner], (1 - t) * V[corner] + t * T[corner], rtol=0,
-                                   atol=COPY_TOL * scale)
+        assert np.all(np.isfinite(plan.evaluate(t))), t
     assert np.abs(plan.evaluate(1.0) - T).max() <= SHAPE_TOL * scale
+    assert np.abs(plan.evaluate(0.0) - V).max() <= SHAPE_TOL * scale
+    owner = F[np.flatnonzero(np.any(F == corner, axis=1))[0]]
+    a, b = [i for i in owner if i != corner]
+
+    def height(X):  # distance of the corner from the opposite edge
+        edge = X[b] - X[a]
+        return np.linalg.norm(np.cross(X[corner] - X[a], edge)) / np.linalg.norm(edge)
+
+    ratio = height(plan.evaluate(0.5)) / height(V)
+    # Linear would give 1/2; the neighbours' pull may move it a little. Collapsing at once
+    # (the geometric path) gave 0.05 here.
+    assert 0.3 <= ratio <= 0.7, ratio
 
 
 def test_zero_area_face_in_the_source_and_in_a_blend_key_is_excluded():
+    # A source face with no area has no gradient; a blend key's has no stretch logarithm to
+    # blend (the N-way blend has no linear stretch path).
     V, T, F, corner = collapsed_corner_case()
     plan = morph.bind(T, V, F)  # the collapsed pose as the source
     assert plan.excluded_faces == 1 and plan.warnings

@@ -1,0 +1,76 @@
+"""The morph on the shapes that broke it on real assets, rebuilt as generated meshes.
+
+Measure (as in ``../shared/data/README.md``): at t = 1/2, the share of edges whose length
+leaves the band of their two key lengths by more than 10 %, and the count out by more than
+50 %, beside Blender's linear blend ``(S + T) / 2`` of the same pair. The goal of issue 10:
+the share at most the linear blend's + 0.5 points, the count at most twice the linear
+blend's + 10.
+"""
+
+import numpy as np
+import pytest
+
+import morph_meshes as mm
+from core import mesh, morph
+
+
+def out_of_band(S, T, X, F):
+    excess = mesh.edge_band_excess((S, T), X, F)
+    return 100.0 * np.mean(excess > 0.1), int(np.count_nonzero(excess > 0.5))
+
+
+def assert_no_worse_than_linear(S, T, F, plan=None):
+    plan = plan or morph.bind(S, T, F)
+    share, count = out_of_band(S, T, plan.evaluate(0.5), F)
+    lin_share, lin_count = out_of_band(S, T, 0.5 * (S + T), F)
+    assert share <= lin_share + 0.5 and count <= 2 * lin_count + 10, (
+        f"morph {share:.2f} % / {count} edges, linear {lin_share:.2f} % / {lin_count}")
+    return share, count
+
+
+@pytest.mark.parametrize("amplitude", [2.0, 2.6, 3.0])
+def test_parts_turning_about_swinging_axes_do_not_tear(amplitude):
+    # The collapsing horse's fault: unwrapping the twist about one dominant axis tore the
+    # tube (47 % of edges out of band at amplitude 2, the linear blend 37 %); the vector
+    # lifting chosen for this body keeps it near its rigid path (measured 2.4-5.0 %).
+    V, T, F = mm.swirl_tube(amplitude)
+    share, _ = assert_no_worse_than_linear(V, T, F)
+    assert share <= 6.0
+
+
+def test_a_pupil_that_collapses_onto_its_centre_does_not_spike():
+    # The facial rig's PupilDilate fault: the pupil's faces have no area in the target and
+    # were left out, so the ring around them stretched (10 % of edges, 24 by more than half,
+    # where the linear blend has none). Kept, on the linear stretch path, they close evenly.
+    V, T, F = mm.pupil_disc()
+    plan = morph.bind(V, T, F)
+    assert plan.excluded_faces == 0
+    share, count = assert_no_worse_than_linear(V, T, F, plan)
+    assert count == 0
+    scale = np.ptp(V, axis=0).max()
+    assert np.abs(plan.evaluate(1.0) - T).max() <= 1e-6 * scale
+
+
+@pytest.mark.parametrize("jaw", [0.0, 1.2, 2.0])
+def test_a_slit_of_slivers_opening_into_a_lens(jaw):
+    # A mouth-like slit of sliver faces (height 1e-3 of their neighbours) opening 40x while
+    # its corners stay and jitter, with the jaw turning up to 2 rad: no tear, and no
+    # well-shaped face takes a whole turn (nothing turns past 2 rad).
+    V, T, F = mm.slit_sheet(jaw=jaw)
+    plan = morph.bind(V, T, F)
+    assert_no_worse_than_linear(V, T, F, plan)
+    quality = np.minimum(mesh.face_quality(V, F), mesh.face_quality(T, F))
+    turned = np.linalg.norm(plan.omega, axis=1)
+    assert turned[quality >= 0.05].max() <= jaw + 0.3
+
+
+def test_edge_band_excess_of_known_lengths():
+    V = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    F = np.array([[0, 1, 2]])
+    T = V * 2.0
+    inside = mesh.edge_band_excess((V, T), 1.5 * V, F)
+    np.testing.assert_allclose(inside, 0.0)
+    above = mesh.edge_band_excess((V, T), 3.0 * V, F)
+    np.testing.assert_allclose(above, 0.5)  # 3 / 2 - 1
+    below = mesh.edge_band_excess((V, T), 0.25 * V, F)
+    np.testing.assert_allclose(below, 0.75)  # 1 - 0.25 / 1
