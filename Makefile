@@ -3,7 +3,7 @@
 #   make test        pytest tests (core + Blender 5.3 / Python 3.13, venv .venv)
 #   make test-lts    the same against Blender 4.5 LTS / Python 3.11 (venv .venv-lts)
 #   make extension   dist/<id>-<version>.zip, built and validated by Blender's own tool
-#   make demo        scripts/demo.py (writes into out/demo)
+#   make demo        python -m scripts.demo (writes into out/demo)
 #   make bench       scripts/bench.py
 #   make clean       build output and caches; `make distclean` also drops venvs and wheels
 #
@@ -69,7 +69,7 @@ test-lts: extension-lts
 
 # The demo writes into out/demo and prints where.
 demo: extension
-	$(VENV)/bin/python scripts/demo.py
+	$(VENV)/bin/python -m scripts.demo
 
 bench: extension
 	$(VENV)/bin/python scripts/bench.py

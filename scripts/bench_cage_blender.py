@@ -184,10 +184,11 @@ def logexp_part(frames, folder):
     import bpy
 
     sys.path.insert(0, SCRIPTS_DIR)
-    import demo  # import_extension: the add-on from this tree through a temporary link
+    sys.path.insert(0, REPO_ROOT)
+    from scripts.common.blender import import_extension
 
     bpy.ops.wm.read_homefile(use_empty=True)
-    demo.import_extension()
+    import_extension()
     cage_live = importlib.import_module(PACKAGE + ".operators.cage_live")
     bench_cage, X, quads, V, F = _scene_arrays()
     t0 = time.perf_counter()

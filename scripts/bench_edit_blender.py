@@ -129,10 +129,11 @@ def blender_part(evaluations=EVALUATIONS):
 
     sys.path.insert(0, SCRIPTS_DIR)
     import bench_poisson  # the mesh generator and the bend map of the core benchmark
-    import demo  # import_extension: the add-on from this tree through a temporary link
+    sys.path.insert(0, REPO_ROOT)
+    from scripts.common.blender import import_extension
 
     bpy.ops.wm.read_homefile(use_empty=True)
-    demo.import_extension()
+    import_extension()
     poisson = importlib.import_module(PACKAGE + ".core.poisson")
 
     t0 = time.perf_counter()
