@@ -4,7 +4,7 @@
 #   make test-lts    the same against Blender 4.5 LTS / Python 3.11 (venv .venv-lts)
 #   make extension   dist/<id>-<version>.zip, built and validated by Blender's own tool
 #   make demo        python -m scripts.demo (writes into out/demo)
-#   make bench       scripts/bench.py
+#   make bench       python -m scripts.bench (writes .bench/results.json and run.json)
 #   make clean       build output and caches; `make distclean` also drops venvs and wheels
 #
 # Interpreters are looked up by tools/find_python.sh (pyenv first, then PATH); name one with
@@ -72,7 +72,7 @@ demo: extension
 	$(VENV)/bin/python -m scripts.demo
 
 bench: extension
-	$(VENV)/bin/python scripts/bench.py
+	$(VENV)/bin/python -m scripts.bench
 
 clean:
 	rm -rf dist out .bench .pytest_cache .ruff_cache

@@ -40,22 +40,25 @@ def import_extension():
 
 
 def mesh(name, V, polys, smooth=False):
-    """A mesh of vertices ``V`` and polygons (any sizes), flat or smooth shaded."""
+    """A mesh of vertices ``V`` and polygons (any sizes), flat or smooth shaded (None: as
+    built, without a "sharp_face" attribute)."""
     me = bpy.data.meshes.new(name)
-    polys = [np.asarray(p, dtype=np.int32).reshape(-1) for p in polys] \
-        if not isinstance(polys, np.ndarray) else list(polys.astype(np.int32))
-    sizes = np.array([len(p) for p in polys], dtype=np.int32)
+    if isinstance(polys, np.ndarray) and polys.ndim == 2:
+        flat = polys.astype(np.int32).ravel()
+        sizes = np.full(len(polys), polys.shape[1], dtype=np.int32)
+    else:
+        flat = np.array([i for p in polys for i in p], dtype=np.int32)
+        sizes = np.array([len(p) for p in polys], dtype=np.int32)
     me.vertices.add(len(V))
     me.vertices.foreach_set("co", np.ascontiguousarray(V, np.float32).ravel())
-    me.loops.add(int(sizes.sum()))
-    me.loops.foreach_set("vertex_index", np.concatenate(polys))
-    me.polygons.add(len(polys))
-    me.polygons.foreach_set("loop_start", np.concatenate([[0], np.cumsum(sizes)[:-1]])
-                            .astype(np.int32))
+    me.loops.add(len(flat))
+    me.loops.foreach_set("vertex_index", flat)
+    me.polygons.add(len(sizes))
+    me.polygons.foreach_set("loop_start", (np.cumsum(sizes) - sizes).astype(np.int32))
     me.update(calc_edges=True)
     if smooth:
         me.shade_smooth()
-    else:
+    elif smooth is not None:
         me.shade_flat()
     return me
 

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 
-
 # ----------------------------------------------------------------------------- boxes and cages
 
 def box_cage(half, grid):
@@ -267,7 +266,7 @@ def icosphere(subdivisions):
     for _ in range(subdivisions):
         middle = {}
 
-        def mid(a, b):
+        def mid(a, b, middle=middle):
             key = (min(a, b), max(a, b))
             if key not in middle:
                 p = pts[a] + pts[b]

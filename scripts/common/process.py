@@ -27,10 +27,10 @@ def single(value):
     return {"median": float(value), "n": 1}
 
 
-def ms(fn, *args):
+def ms(fn, *args, **kwargs):
     """(milliseconds, result) of one call."""
     t0 = time.perf_counter()
-    out = fn(*args)
+    out = fn(*args, **kwargs)
     return 1e3 * (time.perf_counter() - t0), out
 
 
@@ -46,8 +46,9 @@ def seconds(fn, repeats):
     return times, out
 
 
-def print_stats(title, table, lines=()):
-    """A module's own table: metric, median, min, max, n; then note lines."""
+def report(title, table, lines=()):
+    """Print a module's own table (metric, median, min, max, n; then note lines) and return
+    the medians: the module's metrics."""
     width = max(len(name) for name in table)
     print(title)
     print(f"  {'metric':{width}s} {'median':>10s} {'min':>10s} {'max':>10s} {'n':>3s}")
@@ -56,6 +57,7 @@ def print_stats(title, table, lines=()):
         print(f"  {name:{width}s} {s['median']:10.4g} {lo} {hi} {s['n']:3d}")
     for line in lines:
         print("  " + line)
+    return {name: s["median"] for name, s in table.items()}
 
 
 def _status_kb(*fields):

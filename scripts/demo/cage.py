@@ -17,7 +17,6 @@ the gaps live vs core and baked vs live. logexp_cage_demo.blend has every mesh b
 cache (logexp_cage_*.pc2) and the cages' shape keys, replayed without the extension.
 """
 
-import json
 import math
 import os
 import time
@@ -123,7 +122,7 @@ def _summary(values):
     v = values[np.isfinite(values)]
     if not len(v):
         return {"faces": 0}
-    return {"faces": int(len(v)), "median": float(np.median(v)),
+    return {"faces": len(v), "median": float(np.median(v)),
             "p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
 
@@ -483,19 +482,12 @@ def run(out_dir, core, pictures, check=True):
                 "samples": S.FRAMES}
             expected[f"{scene_name}/{cell['cage'].name}"] = {
                 "frames": S.FRAMES, "positions": cage_pos[name]}
-        report = replay.check(blend, expected)
-        worst = replay.worst(report, "max_gap_to_this_session")
-        worst_live = replay.worst(report, "max_gap_to_live_at_samples")
-        figures["_blend_check"] = {"objects": len(report), "frames": len(S.FRAMES),
-                                   "max_gap_to_this_session": worst,
-                                   "max_gap_to_live_cage_deformation": worst_live}
-        print(f"[demo] {BLEND_NAME} reopened without the extension: {len(report)} objects "
-              f"(meshes and cages) over {len(S.FRAMES)} frames play as built (max difference "
-              f"{worst:.1e}; baked meshes to the live deformation {worst_live:.1e})")
-    figures["_seconds"] = round(time.perf_counter() - started, 2)
+        c = figures["_blend_check"] = replay.summary(replay.check(blend, expected),
+                                                     "max_gap_to_live_cage_deformation")
+        print(f"[demo] {BLEND_NAME} reopened without the extension: {c['objects']} objects "
+              f"(meshes and cages) over {c['frames']} frames play as built (max difference "
+              f"{c['max_gap_to_this_session']:.1e}; baked meshes to the live deformation "
+              f"{c['max_gap_to_live_cage_deformation']:.1e})")
+    path = S.write_json(out_dir, FIGURES_NAME, figures, started)
     print(f"[demo] cage -> {PICTURE_GRID}, {PICTURE_REGIONS} ({figures['_seconds']:.1f} s)")
-    path = os.path.join(out_dir, FIGURES_NAME)
-    with open(path, "w") as fh:
-        json.dump(figures, fh, indent=2)
-        fh.write("\n")
     return written + [path]

@@ -11,7 +11,6 @@ smallest area; logexp_edit_demo.blend has the LogExp bars baked to point caches
 (logexp_edit_*.pc2) and the Laplacian ones live, replayed without the extension.
 """
 
-import json
 import math
 import os
 import time
@@ -213,10 +212,10 @@ def _picture(scene, deco, cases_fig):
                 S.label(cam, deco, text, u, v - LABEL_DROP - 0.021 * k, 0.0155, color,
                         align="CENTER")
     for k, text in enumerate((
-            "stretch: per-face |log S| of the map from rest, 0 = rigid; a true bend needs ±0.05 "
-            "here, a true 360° twist 0.14 (shear)",
-            "Laplacian Deform and the linear blend see only the Empty's matrix, at 360° the same "
-            "as at rest; LogExp Edit counts the turns")):
+            ("stretch: per-face |log S| of the map from rest, 0 = rigid; a true bend needs "
+             "±0.05 here, a true 360° twist 0.14 (shear)"),
+            ("Laplacian Deform and the linear blend see only the Empty's matrix, at 360° the "
+             "same as at rest; LogExp Edit counts the turns"))):
         S.label(cam, deco, text, -0.49, -top + 0.048 - 0.025 * k, 0.0155)
 
 
@@ -314,21 +313,14 @@ def run(out_dir, core, pictures, check=True):
         expected = {f"{scene.name}/{obj.name}": {"frames": S.FRAMES, "positions": baked[key],
                                                  "live": live[key], "samples": S.FRAMES}
                     for key, obj in objects.items()}
-        report = replay.check(blend, expected)
-        worst = replay.worst(report, "max_gap_to_this_session")
-        worst_live = replay.worst(report, "max_gap_to_live_at_samples")
-        out["_blend_check"] = {"objects": len(report), "frames": len(S.FRAMES),
-                               "max_gap_to_this_session": worst,
-                               "max_gap_to_live_edit": worst_live}
-        print(f"[demo] {BLEND_NAME} reopened without the extension: {len(report)} bars over "
-              f"{len(S.FRAMES)} frames play as built (max difference {worst:.1e}; to the live "
-              f"edit {worst_live:.1e})")
-    out["_seconds"] = round(time.perf_counter() - started, 2)
+        c = out["_blend_check"] = replay.summary(replay.check(blend, expected),
+                                                 "max_gap_to_live_edit")
+        print(f"[demo] {BLEND_NAME} reopened without the extension: {c['objects']} bars over "
+              f"{c['frames']} frames play as built (max difference "
+              f"{c['max_gap_to_this_session']:.1e}; to the live edit "
+              f"{c['max_gap_to_live_edit']:.1e})")
+    fig_path = S.write_json(out_dir, FIGURES_NAME, out, started)
     print(f"[demo] edit -> {PICTURE} ({out['_seconds']:.1f} s)")
-    fig_path = os.path.join(out_dir, FIGURES_NAME)
-    with open(fig_path, "w") as fh:
-        json.dump(out, fh, indent=2)
-        fh.write("\n")
     return [path, blend] + caches + [fig_path]
 
 

@@ -267,8 +267,8 @@ def figures_text(fig):
     env = fig["environment"]
     lines = [
         "LogExp Deform: the core's figures",
-        f"python {env['python']}, numpy {env['numpy']}, scipy {env['scipy']}, "
-        f"{env['cpu']} ({env['cpus']} cpus); seed {fig['seed']}",
+        (f"python {env['python']}, numpy {env['numpy']}, scipy {env['scipy']}, "
+         f"{env['cpu']} ({env['cpus']} cpus); seed {fig['seed']}"),
         "",
     ]
     rt = fig["round_trip_max_abs_error"]
@@ -277,8 +277,8 @@ def figures_text(fig):
               f"  (rotation angles: {mix}; near_zero 1e-18..1e-8, near_pi pi - 1e-12..1e-8)"]
     lines += [f"  {err:9.2e}  {name}" for name, err in rt["errors"].items()]
     ex = fig["expm_max_abs_difference"]
-    lines += ["", f"Agreement with scipy.linalg.expm, max abs difference over {ex['samples']:,}"
-              " samples"]
+    lines += ["", (f"Agreement with scipy.linalg.expm, max abs difference over "
+                   f"{ex['samples']:,} samples")]
     lines += [f"  {err:9.2e}  {name}" for name, err in ex["differences"].items()]
     th = fig["throughput"]
     lines += ["", f"Throughput on batches of {th['batch']:,}, median of {th['runs']} runs",

@@ -6,7 +6,6 @@ summary of what it measured; ``run`` renders them, saves logexp_demo.blend (keys
 geometry only) and checks it plays the same without the extension.
 """
 
-import json
 import math
 import os
 import time
@@ -430,7 +429,4 @@ def run(out_dir, core, pictures, check=True):
         summaries["_blend_check"] = {"objects": len(expected), "max_matrix_difference": gap}
         print(f"[demo] {os.path.basename(blend)} reopened without the extension: "
               f"{len(expected)} animated objects play as built (max difference {gap:.1e})")
-    path = os.path.join(out_dir, "scenes.json")
-    with open(path, "w") as fh:
-        json.dump(summaries, fh, indent=2)
-    return written + [path]
+    return written + [S.write_json(out_dir, "scenes.json", summaries)]

@@ -8,7 +8,6 @@ has the keyed objects with the morph baked to in-between shape keys, replayed wi
 extension against the live morph.
 """
 
-import json
 import math
 import os
 import time
@@ -385,9 +384,4 @@ def run(out_dir, core, pictures, check=True):
               f"{replay.worst(report, 'max_gap_to_this_session'):.1e}); the baked morphs "
               f"match the live morph at the baked frames to "
               f"{replay.worst(report, live_key):.1e}")
-    figures["_seconds"] = round(time.perf_counter() - started, 2)
-    path = os.path.join(out_dir, FIGURES_NAME)
-    with open(path, "w") as fh:
-        json.dump(figures, fh, indent=2)
-        fh.write("\n")
-    return written + [path]
+    return written + [S.write_json(out_dir, FIGURES_NAME, figures, started)]

@@ -27,7 +27,7 @@ def check(blend, expected, live_key="max_gap_to_live_at_samples"):
             payload[f"{name}|frames"] = np.asarray(item["frames"])
         np.savez(want, **payload)
         proc = subprocess.run([sys.executable, "-m", __name__, blend, want, got_path],
-                              env=child_env(tmp), capture_output=True, text=True,
+                              env=child_env(tmp), capture_output=True, text=True, check=False,
                               timeout=300, cwd=tmp)
         if proc.returncode != 0 or not os.path.isfile(got_path):
             raise RuntimeError("reopening the .blend without the extension failed:\n"
@@ -48,6 +48,13 @@ def check(blend, expected, live_key="max_gap_to_live_at_samples"):
 
 def worst(report, key):
     return max((r[key] for r in report.values() if key in r), default=0.0)
+
+
+def summary(report, live_name):
+    """Objects, frames and the worst gaps: to this session, and (``live_name``) to live."""
+    return {"objects": len(report), "frames": max(r["frames"] for r in report.values()),
+            "max_gap_to_this_session": worst(report, "max_gap_to_this_session"),
+            live_name: worst(report, "max_gap_to_live_at_samples")}
 
 
 def _replay(blend, want, out):

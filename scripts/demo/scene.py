@@ -5,8 +5,10 @@ Everything here is plain bpy, so the saved scenes hold only meshes, curves, text
 the point caches the bakes write): the .blend files play in any Blender.
 """
 
+import json
 import math
 import os
+import time
 
 import bpy
 import numpy as np
@@ -217,7 +219,7 @@ def sample_matrices(scene, obj, frames):
     """``matrix_world`` of ``obj`` at each (possibly fractional) frame, (k, 4, 4)."""
     out = np.empty((len(frames), 4, 4))
     for i, f in enumerate(frames):
-        scene.frame_set(int(math.floor(f)), subframe=float(f - math.floor(f)))
+        scene.frame_set(math.floor(f), subframe=float(f - math.floor(f)))
         out[i] = np.array(obj.matrix_world)
     scene.frame_set(FRAME_START)
     return out
@@ -381,11 +383,12 @@ def file_of_scenes(placeholder, scenes, path, color_type="OBJECT"):
     return save_blend(path)
 
 
-def expected_tracks(scene, objects, tracks, **extra):
-    """Replay expectations {"scene/object": {"frames", "positions", **extra}}."""
-    return {f"{scene.name}/{obj.name}": dict(frames=FRAMES, positions=track, **extra)
-            for obj, track in zip(objects, tracks)}
-
-
-def relative(paths, folder):
-    return [os.path.relpath(p, folder) for p in paths]
+def write_json(out_dir, name, data, started=None):
+    """``data`` as ``name`` in out_dir (with "_seconds" since ``started``); returns the path."""
+    if started is not None:
+        data["_seconds"] = round(time.perf_counter() - started, 2)
+    path = os.path.join(out_dir, name)
+    with open(path, "w") as fh:
+        json.dump(data, fh, indent=2)
+        fh.write("\n")
+    return path
