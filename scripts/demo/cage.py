@@ -1,20 +1,10 @@
 """Cage deformation: a bumpy ellipsoid in a box cage bent 120 deg, stretched (1.5 x along x,
-1 / 1.5 in z) and twisted 180 deg, deformed by mean value, Green and log-exp coordinates; and
-log-exp with stretch strength 0 on the cage's top half.
+1 / 1.5 in z) and twisted 180 deg, by mean value, Green and log-exp coordinates (a 3 x 3 grid
+picture), and log-exp with stretch strength 0 on the cage's top half (the regions picture).
 
-The ellipsoid (semi-axes 1.3, 0.75, 0.75; an icosphere subdivided 4 times, 5 for the regions
-picture) carries 24 round bumps and its equator as a dark stripe; the closed cage is 3.0 x 1.8
-x 1.8 (a 6 x 4 x 4 grid of quads), animated by one shape key per edit from frame 1 to 25. Each
-mesh is bound with ``logexp.cage_bind`` at rest and follows its cage live; the cage is drawn as
-a wireframe (a second object on its mesh).
-
-cage_bend_stretch_twist.png is the 3 x 3 grid (edits by row, methods by column) at frame 25;
-cage_stretch_regions.png the stretch with log-exp from above, strength 1 beside strength 0 on
-the cage group "Top half" (its faces red), the held faces tinted yellow. cage_figures.json has
-per cell the per-face distortion and the volume kept, per region of the stretch edit the
-distortion held (log-exp weights from strength-0 cage faces only), free, top and bottom, and
-the gaps live vs core and baked vs live. logexp_cage_demo.blend has every mesh baked to a point
-cache (logexp_cage_*.pc2) and the cages' shape keys, replayed without the extension.
+Each mesh is bound with ``logexp.cage_bind`` at rest and follows its cage (one shape key per
+edit, frames 1-25) live; cage_figures.json has the per-face distortion and volume per cell and
+per region; logexp_cage_demo.blend has every mesh baked to a point cache (logexp_cage_*.pc2).
 """
 
 import math

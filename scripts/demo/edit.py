@@ -1,14 +1,8 @@
-"""Poisson editing: one handle bends a bar 90 deg and twists it 180 and 360 deg, LogExp Edit
-(blend Log-Exp) beside Blender's Laplacian Deform with a Hook and LogExp Edit with the Linear
-Matrices blend, on the same mesh and vertex groups.
-
-The bar is 0.5 x 0.5 x 8 along x (64 segments, 4 edges across each side), anchored at x = 0
-(group "Anchor"), its end x = 8 (group "Handle") moved by an Empty keyed over frames 1-25:
-along the arc of a bend while turning 90 deg about z, or 0 -> 180 / 360 deg in its X Euler
-channel (a real turn, not its matrix). edit_figures.json holds per bar the per-face stretch
-``|log S|`` of ``core.poisson.face_distortion``, the turn of the cross-sections and their
-smallest area; logexp_edit_demo.blend has the LogExp bars baked to point caches
-(logexp_edit_*.pc2) and the Laplacian ones live, replayed without the extension.
+"""Poisson editing: one handle bends a 0.5 x 0.5 x 8 bar 90 deg and twists it 180 and 360
+deg (an Empty keyed over frames 1-25; the twists in its X Euler channel, so a turn is a turn):
+LogExp Edit beside Blender's Laplacian Deform with a Hook and LogExp Edit with the Linear
+Matrices blend. edit_figures.json has per bar the per-face stretch, the turn and the area of
+its cross-sections; logexp_edit_demo.blend has the LogExp bars baked (logexp_edit_*.pc2).
 """
 
 import math
