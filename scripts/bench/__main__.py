@@ -265,7 +265,8 @@ def print_table(answers, results, order):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m scripts.bench",
+                                     description=__doc__.split("\n\n")[0])
     parser.add_argument("--only", action="append", default=[], metavar="NAME",
                         help="run only this module (e.g. morph or bench_morph); repeatable")
     parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,

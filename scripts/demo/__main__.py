@@ -32,7 +32,8 @@ CORE_MODULES = ("so3", "se3", "quaternion", "dual_quaternion", "affine", "sym", 
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m scripts.demo",
+                                     description=__doc__.split("\n\n")[0])
     parser.add_argument("--output", default=os.path.join(REPO_ROOT, "out", "demo"),
                         help="folder to write into (default: <repo>/out/demo)")
     parser.add_argument("--only", action="append", default=[],
