@@ -136,5 +136,5 @@ class CageRuntime(live.Runtime):
 
 
 runtime = CageRuntime()
-status, notes, get_binding, evaluate = runtime.status, runtime.notes, runtime.get_plan, \
+status, notes, get_plan, evaluate = runtime.status, runtime.notes, runtime.get_plan, \
     runtime.evaluate

@@ -145,10 +145,7 @@ def logexp_part(folder):
     times, last_pose = _frames(obj, cage, V, buf)
     stats["cage_blender_frame_ms_100k"] = P.stats(times)
     Y = buf.reshape(-1, 3).astype(np.float64)
-    try:  # the operator's binding; if the operators moved it, the same binding made here
-        binding = importlib.import_module(B.PACKAGE + ".operators.cage_live").get_binding(obj)
-    except (ImportError, AttributeError):
-        binding = importlib.import_module(B.PACKAGE + ".core.cage").bind(X, V, F, "mvc")
+    binding = importlib.import_module(B.PACKAGE + ".operators.cage_live").get_plan(obj)
     size = float(np.linalg.norm(np.ptp(X, axis=0)))
     notes["readback_error_rel"] = float(np.abs(Y - binding.evaluate(last_pose)).max()) / size
     if not notes["readback_error_rel"] < 1e-5:

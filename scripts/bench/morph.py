@@ -218,10 +218,7 @@ def blender_part(folder):
     if len(marks) != 2 * len(BLENDER_FRAMES):
         raise RuntimeError(f"frame_change_post ran {len(marks) // 2} times in "
                            f"{len(BLENDER_FRAMES)} frames")
-    try:  # the bound plan; if the operators moved it, the same plan made here
-        plan = importlib.import_module(B.PACKAGE + ".operators.morph_live").get_plan(obj)
-    except (ImportError, AttributeError):
-        plan = importlib.import_module(B.PACKAGE + ".core.morph").bind(source, target, faces)
+    plan = importlib.import_module(B.PACKAGE + ".operators.morph_live").get_plan(obj)
     error = float(np.abs(buf.reshape(-1, 3) - plan.evaluate(settings.factor)).max()) / scale
     notes.update(morph_readback_error_rel=error, last_factor=settings.factor,
                  bpy=bpy.app.version_string)
