@@ -5,6 +5,8 @@
 #   make extension   dist/<id>-<version>.zip, built and validated by Blender's own tool
 #   make demo        python -m scripts.demo (writes into out/demo)
 #   make bench       python -m scripts.bench (writes .bench/results.json and run.json)
+#   make validate    python -m scripts.validate $(DATA): the morph on every pose pair of the
+#                    real meshes in DATA (default ../shared/data), beside the linear blend
 #   make clean       build output and caches; `make distclean` also drops venvs and wheels
 #
 # Interpreters are looked up by tools/find_python.sh (pyenv first, then PATH); name one with
@@ -17,13 +19,14 @@ SHELL := /bin/bash
 PYTHON313 ?=
 PYTHON311 ?=
 PYTEST_ARGS ?=
+DATA ?= ../shared/data
 
 VENV := .venv
 VENV_LTS := .venv-lts
 REQ := requirements/current.txt
 REQ_LTS := requirements/lts.txt
 
-.PHONY: help venv venv-lts extension extension-lts test test-lts demo bench clean distclean
+.PHONY: help venv venv-lts extension extension-lts test test-lts demo bench validate clean distclean
 
 help:
 	@sed -n 's/^#   //p' Makefile
@@ -73,6 +76,10 @@ demo: extension
 
 bench: extension
 	$(VENV)/bin/python -m scripts.bench
+
+# Reads the folder it is given; writes out/validate/report.json and worst.png.
+validate: $(VENV)/.stamp
+	$(VENV)/bin/python -m scripts.validate "$(DATA)"
 
 clean:
 	rm -rf dist out .bench .pytest_cache .ruff_cache

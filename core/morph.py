@@ -205,7 +205,7 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
     """Per-face turn, remainder and stretch of the maps source -> target (two-key morph).
 
     Returns ``phi (m,)``, ``psi (m, 3)``, ``axes (m, 3)``, ``(mu (m, 3), Q (m, 3, 3))``,
-    ``labels (m,)`` with ``A_f = R_axes(phi) exp(hat psi) Q diag(exp mu) Q^T``. Without
+    ``labels (m,)``, ``slivers (m,)`` bool (faces whose rotation is ill-defined) with ``A_f = R_axes(phi) exp(hat psi) Q diag(exp mu) Q^T``. Without
     rotation consistency the principal rotation vector is the turn (``psi = 0``): the variant
     shown to fold.
     """
@@ -213,10 +213,10 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
     if before_svd is not None:
         before_svd()  # e.g. start a factorisation that can run beside the SVD
     R, sigma, Q = polar.decompose_spectral(A)
+    reliable = ((mesh.face_quality(source, faces) >= _SLIVER_QUALITY)
+                & (mesh.face_quality(target, faces) >= _SLIVER_QUALITY)
+                & (sigma[:, -1] * _SLIVER_CONDITION > sigma[:, 0]))
     if rotation_consistency:
-        reliable = ((mesh.face_quality(source, faces) >= _SLIVER_QUALITY)
-                    & (mesh.face_quality(target, faces) >= _SLIVER_QUALITY)
-                    & (sigma[:, -1] * _SLIVER_CONDITION > sigma[:, 0]))
         phi, psi, axes, labels = consistent_twists(
             R, mesh.face_adjacency(faces), mesh.face_areas(source, faces), turns, reliable)
     else:
@@ -227,7 +227,7 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
         psi = np.zeros_like(omega)
         labels = np.zeros(len(faces), dtype=np.int64)
     # A direction collapsed in the target has sigma 0 (or -1e-17 from rounding).
-    return phi, psi, axes, (np.log(np.maximum(sigma, 1e-300)), Q), labels
+    return phi, psi, axes, (np.log(np.maximum(sigma, 1e-300)), Q), labels, ~reliable
 
 
 # ------------------------------------------------------------------ the shared solver
@@ -573,7 +573,7 @@ class MorphPlan:
         self.interpolation = interpolation
         self._rebuild = _Rebuild(source, faces, keep, area_weighting, path_constraints)
         kept = self._rebuild.field.faces
-        phi, psi, axes, (mu, Q), self.face_components = face_twist_parameters(
+        phi, psi, axes, (mu, Q), self.face_components, slivers = face_twist_parameters(
             source, target, kept, rotation_consistency, turns,
             before_svd=self._rebuild.solver.factor_in_background)
         self.turn_angles, self.turn_axes, self.remainders = phi, axes, psi
@@ -589,6 +589,20 @@ class MorphPlan:
         self.warnings = []
         if self.excluded_faces:
             self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
+        # What makes a pair risky, for the operator's report: faces whose rotation is
+        # ill-defined, and faces carried past half a turn by rotation consistency (indices
+        # into ``faces`` as given to ``bind``).
+        kept_index = np.flatnonzero(keep)
+        self.sliver_faces = kept_index[slivers]
+        self.turned_faces = kept_index[np.linalg.norm(self.omega, axis=1) > np.pi]
+        if len(self.sliver_faces):
+            self.warnings.append(
+                f"{len(self.sliver_faces)} sliver face(s) with no clear rotation follow their "
+                "neighbours")
+        if len(self.turned_faces):
+            self.warnings.append(
+                f"{len(self.turned_faces)} face(s) turn past 180 degrees (extra turns are "
+                "kept; Show Distortion shows where)")
 
     @property
     def components(self):

@@ -9,6 +9,7 @@ from ..core import mesh as mesh_core
 from . import bridge, common, morph_live
 
 DISTORTION_ATTRIBUTE = "LogExp Distortion"
+RISKY_COLOR = (1.0, 0.85, 0.1, 1.0)  # faces Bind found risky
 DISTORTION_FULL_SCALE = 0.25  # |log S| painted fully red: a quarter more or less length
 
 
@@ -120,8 +121,14 @@ class LOGEXP_OT_morph_show_distortion(_Morph, common.OnBoundMesh, bpy.types.Oper
         level = np.clip(per_polygon / DISTORTION_FULL_SCALE, 0.0, 1.0)
         rgba = np.stack([level, 0.15 * np.ones_like(level), 1.0 - level,
                          np.ones_like(level)], axis=1)
+        risky = np.concatenate([getattr(plan, "sliver_faces", np.zeros(0, np.int64)),
+                                getattr(plan, "turned_faces", np.zeros(0, np.int64))])
+        if len(risky):
+            rgba[bridge.triangle_polygons(mesh)[risky]] = RISKY_COLOR
         bridge.set_face_colors(mesh, DISTORTION_ATTRIBUTE, rgba)
-        self.report({"INFO"}, f"Largest stretch {np.nanmax(per_polygon):.3f} (|log S|)")
+        note = (f"; {len(plan.sliver_faces)} sliver and {len(plan.turned_faces)} turned "
+                "face(s) in yellow") if len(risky) else ""
+        self.report({"INFO"}, f"Largest stretch {np.nanmax(per_polygon):.3f} (|log S|){note}")
         return {"FINISHED"}
 
 

@@ -83,6 +83,18 @@ def test_show_distortion_paints_stretched_faces(blender):
     assert red[z > 0.5].mean() > 0.5 > red[z < -0.5].mean()
 
 
+def test_risky_pair_is_reported_and_shown(blender):
+    out = blender.run("morph.risky_pair_is_reported_and_shown")
+    bind_ret, bind_msg = out["bind"]
+    assert bind_ret == ["FINISHED"] and "past 180" in bind_msg, bind_msg
+    assert out["ret"] == ["FINISHED"]
+    yellow, z = np.array(out["yellow"]), np.array(out["z"])
+    # The twist passes 180 degrees two thirds of the way up: the top is painted, the side
+    # of the bottom quarter (under 70 degrees) is not (the fan-split caps hold slivers).
+    side = (z > -1.9) & (z < -1.0)
+    assert yellow[z > 1.5].mean() > 0.9 and side.any() and not yellow[side].any()
+
+
 def test_cli_morph_bakes_both_ways(blender, tmp_path):
     # The N-way bake writes its default cache (next to its output) in a folder of its own,
     # so it does not overwrite the two-key bake's.

@@ -656,7 +656,7 @@ def test_a_face_that_collapses_in_the_target_is_kept_and_closes_gradually():
     # instead of at once (sigma^t is 0 for every t > 0).
     V, T, F, corner = collapsed_corner_case()
     plan = morph.bind(V, T, F)
-    assert plan.excluded_faces == 0 and not plan.warnings
+    assert plan.excluded_faces == 0 and len(plan.sliver_faces) == 1  # reported, not left out
     scale = bbox_size(V, T)
     for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
         assert np.all(np.isfinite(plan.evaluate(t))), t

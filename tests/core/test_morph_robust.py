@@ -74,3 +74,18 @@ def test_edge_band_excess_of_known_lengths():
     np.testing.assert_allclose(above, 0.5)  # 3 / 2 - 1
     below = mesh.edge_band_excess((V, T), 0.25 * V, F)
     np.testing.assert_allclose(below, 0.75)  # 1 - 0.25 / 1
+
+
+def test_bind_says_when_a_pair_is_risky():
+    # The operator reports plan.warnings after Bind: slivers and faces past half a turn are
+    # counted there, and listed for Show Distortion.
+    V, T, F = mm.slit_sheet(jaw=1.2)
+    plan = morph.bind(V, T, F)
+    quality = np.minimum(mesh.face_quality(V, F), mesh.face_quality(T, F))
+    assert set(np.flatnonzero(quality < 0.05)) <= set(plan.sliver_faces)
+    assert any("sliver" in w for w in plan.warnings)
+    S, R, G = mm.swirl_tube(3.0)
+    clean = morph.bind(S, S + 0.01 * np.sin(S), G)
+    assert len(clean.sliver_faces) == 0 and len(clean.turned_faces) == 0 and not clean.warnings
+    turned = morph.bind(S, R, G)
+    assert len(turned.turned_faces) and any("180" in w for w in turned.warnings)

@@ -158,6 +158,29 @@ def show_distortion_paints_stretched_faces():
             "z": X[corner_vert, 2], "active": mesh.color_attributes.active_color.name}
 
 
+def risky_pair_is_reported_and_shown():
+    """A bar twisted 270 degrees about its axis: Bind says faces turn past 180 degrees, and
+    Show Distortion paints them in the risky colour."""
+    obj, X, _ = make_bar()
+    twist = obj.shape_key_add(name="Twist", from_mix=False)
+    angle = math.radians(270.0) * (X[:, 2] + 2.0) / 4.0
+    T = np.c_[X[:, 0] * np.cos(angle) - X[:, 1] * np.sin(angle),
+              X[:, 0] * np.sin(angle) + X[:, 1] * np.cos(angle), X[:, 2]]
+    addon.bridge.set_shape_key_positions(twist, T)
+    bind_ret, _ = bind(obj, target="Twist")
+    bind_msg = "; ".join(addon.morph_live.notes(obj))  # what Bind reported beside "Bound"
+    obj.logexp_morph.factor = 0.5
+    ret, msg = run_op(bpy.ops.logexp.morph_show_distortion)
+    buf = np.empty(len(obj.data.loops) * 4, dtype=np.float32)
+    obj.data.color_attributes["LogExp Distortion"].data.foreach_get("color", buf)
+    rgba = buf.reshape(-1, 4)
+    corner_vert = np.empty(len(obj.data.loops), dtype=np.int32)
+    obj.data.loops.foreach_get("vertex_index", corner_vert)
+    return {"bind": [bind_ret, bind_msg], "ret": ret, "msg": msg,
+            "yellow": (np.abs(rgba[:, :3] - [1.0, 0.85, 0.1]).max(axis=1) < 1e-3).tolist(),
+            "z": X[corner_vert, 2]}
+
+
 def cli_morph_bakes(src, out_cache, out_inb, out_nway, out_bad):
     cli = addon.cli
     obj, X, B = make_bar()

@@ -1,0 +1,1 @@
+"""The validation tool: ``python -m scripts.validate DATA``."""
