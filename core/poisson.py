@@ -1,7 +1,7 @@
 """Poisson mesh editing with handles: handle transforms spread over the surface in the Lie algebra.
 
 Yu et al. 2004, "Mesh editing with Poisson-based gradient field manipulation"; course section 29;
-ALGORITHMS.md section 4. The user fixes an anchor region H_0 and moves handle regions H_h, each by
+docs/formulas.md. The user fixes an anchor region H_0 and moves handle regions H_h, each by
 an affine map ``x -> A_h x + b_h``:
 
 1. ``bind``: per handle a harmonic (order 1) or biharmonic (order 2) field ``w_h``, 1 on H_h and 0

@@ -128,9 +128,10 @@ def test_refusals_report_and_change_nothing(blender, tmp_path):
     assert out["zero_area"]["ret"] == ["FINISHED"]
     assert out["zero_area"]["finite"]
     # The cylinder's subdivided caps already hold collinear (zero-area) triangles; the
-    # collapsed polygon adds to them. Rebinding keeps a single result key.
+    # collapsed polygon adds to them (and Bind counts the slivers around it). Rebinding keeps
+    # a single result key.
     notes = out["zero_area"]["notes"]
-    assert len(notes) == 1 and "zero-area face(s) were left out" in notes[0]
+    assert any("zero-area face(s) were left out" in n for n in notes), notes
     assert out["zero_area"]["again"] == notes
     assert out["zero_area"]["keys"].count("LogExp Morph") == 1
     assert_refused(out["topology"], "changed since Bind")

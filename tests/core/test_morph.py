@@ -1,4 +1,4 @@
-"""core.morph: as-rigid-as-possible shape-key morphing (ALGORITHMS.md sections 2 and 3).
+"""core.morph: as-rigid-as-possible shape-key morphing (docs/formulas.md, morph).
 
 Every mesh is generated (tests/core/morph_meshes.py, imported as ``mm``) and every random draw
 is seeded, so each test is deterministic. The oracles are independent of ``core`` where that is

@@ -60,7 +60,7 @@ def test_log_at_pi_from_exp():
 
 @shapes
 def test_log_of_a_general_map_reads_its_polar_rotation(rng, shape):
-    # ALGORITHMS.md section 1: atan2(r10 - r01, r00 + r11) is the angle of the rotation part of
+    # atan2(r10 - r01, r00 + r11) is the angle of the rotation part of
     # any 2x2 map with det > 0 (A = R S, S symmetric positive definite).
     A = random_gl(rng, shape, 2)
     U, _, Vt = np.linalg.svd(A)
