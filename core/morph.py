@@ -25,7 +25,8 @@ axis and a small remainder (see ``consistent_twists``), and interpolated as
 
 N-way blending (``bind_blend``) uses the same machinery with the parameters of several
 keys relative to the basis: each key's turn ``R_ak(w_k phi_fk)`` in key order, then
-``exp(sum_k w_k log Q_fk) exp(sum_k w_k Y_fk)``.
+``exp(sum_k w_k log Q_fk) (I + sum_k w_k (S_fk - I))``: rotations in the Lie algebra,
+stretches added linearly (see ``_BlendKernel``).
 """
 
 from dataclasses import dataclass
@@ -522,11 +523,14 @@ class _FrameKernel(_PartedKernel):
 class _BlendKernel(_PartedKernel):
     """The right-hand side of an N-way blend at weights w.
 
-    On face f the map is ``A_f(w) = R_a1(w_1 phi_1) ... R_aK(w_K phi_K) exp(psi) exp(Y)``
-    with ``psi = sum_k w_k psi_k`` and ``Y = sum_k w_k Y_k``. The rotations are multiplied as
-    quaternions; ``exp(Y)`` is applied to the two corner vectors in closed form
-    (``kernels.sym_exp_apply``), never formed. Large meshes run in float32 like the two-key
-    morph.
+    On face f the map is ``A_f(w) = R_a1(w_1 phi_1) ... R_aK(w_K phi_K) exp(psi) S(w)``
+    with ``psi = sum_k w_k psi_k`` and ``S(w) = I + sum_k w_k (S_k - I)``: rotations blend in
+    the Lie algebra (multiplied as quaternions), stretches add linearly, as the shapes of a
+    facial rig are built to add. Adding stretch logs would multiply the stretches instead
+    (two keys that each stretch a face 5x give 25x where the rig's linear sum gives about
+    9x): on the ICT facial rig, jawOpen + mouthClose at weights (1, 1) left 862 edges more
+    than 50 % outside the band of the inputs and the linear sum that way, 98 this way. One-hot
+    weights give each key's map exactly. Large meshes run in float32 like the two-key morph.
     """
 
     def __init__(self, field, phi, axes, psi, Y):
@@ -534,7 +538,9 @@ class _BlendKernel(_PartedKernel):
             "halves": 0.5 * phi,  # (K, m)
             "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
             "psi": np.transpose(psi, (0, 2, 1)),  # (K, 3, m)
-            "Y": np.stack([Y[:, :, i, j] for i, j in kernels.SYM_PAIRS], axis=1),  # (K, 6, m)
+            # Each key's stretch less the identity, S_k - I, as six entries (K, 6, m).
+            "dS": np.stack([sym.exp(Y)[:, :, i, j] - (i == j) for i, j in kernels.SYM_PAIRS],
+                           axis=1),
             "h": field.corner_gradients})  # (2, 3, m)
 
     def _products(self, w, part):
@@ -550,9 +556,9 @@ class _BlendKernel(_PartedKernel):
         remainder = np.concatenate([np.cos(half)[None], scale * psi])
         q = remainder if q is None else kernels.quaternion_product(q, remainder)
         R = kernels.quaternion_matrix(q)
-        Y = np.einsum("k,kem->em", w, part["Y"])
+        dS = np.einsum("k,kem->em", w, part["dS"])
         h = part["h"]
-        v = np.stack(kernels.sym_exp_apply(Y, (h[:, 0], h[:, 1], h[:, 2])), axis=1)
+        v = h + np.stack(kernels.sym_apply(dS, (h[:, 0], h[:, 1], h[:, 2])), axis=1)
         return np.einsum("cjn,kjn->ckn", R, v)
 
     def rhs(self, w):
@@ -737,7 +743,8 @@ class BlendPlan:
         for k in np.flatnonzero(w):
             R = R @ so3.exp((w[k] * self._phi[k])[:, None] * self._axes[k])
         psi = np.tensordot(w, self._psi, axes=1)
-        return R @ so3.exp(psi) @ sym.exp(np.tensordot(w, self._Y, axes=1))
+        S = np.eye(3) + np.tensordot(w, sym.exp(self._Y) - np.eye(3), axes=1)
+        return R @ so3.exp(psi) @ S
 
     def rhs(self, weights):
         """The right-hand side ``G^T M T(w)`` (n, 3) that ``evaluate`` solves with."""

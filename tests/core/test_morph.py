@@ -608,13 +608,29 @@ def test_nway_one_hot_weights_reproduce_each_key_and_zeros_the_basis():
     assert np.abs(plan.evaluate(np.zeros(len(keys))) - V).max() <= SHAPE_TOL * scale
 
 
-def test_nway_single_key_is_the_two_key_morph():
+@pytest.mark.parametrize("key", [0, 2])
+def test_nway_single_key_is_the_two_key_morph_with_linear_stretch(key):
+    # Rotations blend in the Lie algebra and stretches add linearly, as the two-key morph's
+    # "linear_stretch" interpolation does: one key at weight t is that morph at time t (the
+    # bend has no stretch, key 2 is a pure stretch).
     V, keys, F = nway_case()
-    blend = morph.bind_blend(V, [keys[0]], F)
-    plan = morph.bind(V, keys[0], F)
+    blend = morph.bind_blend(V, [keys[key]], F)
+    plan = morph.bind(V, keys[key], F, interpolation="linear_stretch")
     for t in list(T_SAMPLES) + list(T_EXTRAPOLATE):
         a, b = blend.evaluate([t]), plan.evaluate(t)
         assert np.abs(a - b).max() <= BLEND_RTOL * np.abs(b).max(), t
+
+
+def test_nway_stretches_add_like_the_shapes():
+    # Two keys that each stretch the tube 1.5x along y: at weights (1, 1) the linear sum of
+    # the shapes stretches it 2x; adding stretch logs would give 2.25x.
+    V, F = mm.capped_tube(radius=0.5, length=3.0, around=10, along=12)
+    key = V * [1.0, 1.5, 1.0]
+    X = morph.bind_blend(V, [key, key], F).evaluate([1.0, 1.0])
+    width = np.ptp(X[:, 1]) / np.ptp(V[:, 1])
+    # Measured 2.012: the faces' fourth-vertex normals scale by the root of the area ratio,
+    # so the per-face stretches are not exactly diag(1, 1.5, 1); the log sum would give 2.25.
+    assert abs(width - 2.0) <= 0.05, width
 
 
 def test_nway_blends_commuting_rotations_in_the_lie_algebra(rng):
