@@ -15,6 +15,13 @@ an affine map ``x -> A_h x + b_h``:
    back-substitution. Blending the matrices linearly instead (``blend="linear"``) is kept to show
    the collapse it causes: half of a half turn, ``(I + R_pi) / 2``, is singular.
 
+3. ``mode="arap"`` (the default) refines that solution by as-rigid-as-possible local/global
+   iterations on the same factor (``core.arap``; ALGORITHMS.md section 7): the harmonic field
+   bends a body smoothly from anchor to handle, ARAP bends it where it must. Starting from the
+   log-exp solution keeps its whole turns. ``evaluate(..., iterations=k)`` runs k iterations
+   (live quality), ``iterations=None`` iterates until converged (final quality).
+   ``mode="harmonic"`` is the log-exp field alone, for stylised smooth bends.
+
 The per-frame work is written per component over ``(3, 3, m)`` arrays. The common cases have closed
 forms that reduce to one small dense product: one handle, or handles whose rotation axes are
 parallel, rotate every face about the same axis; stretches that share eigenvectors (one handle,
@@ -24,10 +31,18 @@ uniform scales) are diagonal in one basis. Other combinations take the general p
 import numpy as np
 import scipy.sparse as sp
 
-from . import _checks, affine, gradient_field, kernels, mesh, polar, so3, solve
+from . import _checks, affine, arap, gradient_field, kernels, mesh, polar, so3, solve
 
 BLENDS = ("logexp", "linear")
+MODES = ("arap", "harmonic")
 ORDERS = (1, 2)
+# ARAP refinement defaults: iterations per live update, and when a final solve has converged:
+# no vertex moved by more than this fraction of the rest bounding-box diagonal in the last
+# iteration (measured on the ../shared/data creatures: from about 30 iterations on, median
+# stretch and volume stay within a few percent of libigl's ARAP after 30 iterations).
+LIVE_ITERATIONS = 4
+TOLERANCE = 1e-4
+MAX_ITERATIONS = 200
 
 # Two handle rotations count as coaxial (two stretches as sharing eigenvectors) when they differ
 # from that by less than this, relative to their size: the closed forms then differ from the
@@ -39,7 +54,9 @@ _ZERO_TOL = 1e-14
 _DIAGONAL_ROWS = (0, 4, 8)  # entries 00, 11, 22 of a 3x3 matrix flattened row-major
 
 
-def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", backend="auto"):
+def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", mode="arap",
+         live_iterations=LIVE_ITERATIONS, tolerance=TOLERANCE, max_iterations=MAX_ITERATIONS,
+         backend="auto"):
     """Prepare Poisson editing of a mesh with fixed anchor vertices and moving handles.
 
     Parameters
@@ -53,6 +70,14 @@ def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", backend="
     order : 1 for harmonic weights, 2 for biharmonic weights (a smoother falloff)
     blend : ``"logexp"`` (blend rotation vectors and stretch logs) or ``"linear"`` (blend the
         3x3 matrices, a comparison mode that collapses a half turn)
+    mode : ``"arap"`` (default): the log-exp solution refined by as-rigid-as-possible
+        local/global iterations (``core.arap``), so the body bends where it must and stays
+        rigid elsewhere; a handle's scale or stretch then moves its own vertices only.
+        ``"harmonic"``: the handle transforms spread smoothly by the weights (a stylised bend)
+    live_iterations : ARAP iterations of a live update, ``evaluate(..., iterations=
+        plan.live_iterations)``; a final solve (``iterations=None``) iterates until no vertex
+        moves by more than ``tolerance`` times the bounding-box diagonal, at most
+        ``max_iterations`` times
     backend : factorisation of the Dirichlet system, passed to ``solve.DirichletSolver``
         (``"auto"``: Cholesky when cholespy is installed, SuperLU otherwise)
 
@@ -65,8 +90,9 @@ def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", backend="
     anchor or handle vertex are not errors: they are reported in ``PoissonPlan.warnings`` (the
     faces are left out, the islands stay at rest).
     """
-    return PoissonPlan(vertices, faces, anchor, handles, order=order, blend=blend,
-                       backend=backend)
+    return PoissonPlan(vertices, faces, anchor, handles, order=order, blend=blend, mode=mode,
+                       live_iterations=live_iterations, tolerance=tolerance,
+                       max_iterations=max_iterations, backend=backend)
 
 
 class PoissonPlan:
@@ -77,6 +103,10 @@ class PoissonPlan:
     rest : (n, 3) rest positions; faces : (m, 3) the faces as given
     anchor : (k0,) and handles : list of (k_h,) sorted vertex indices
     order : 1 or 2; blend : ``"logexp"`` or ``"linear"`` (may be changed between solves)
+    mode : ``"arap"`` or ``"harmonic"``; live_iterations, tolerance, max_iterations: the ARAP
+        refinement's settings (all may be changed between solves)
+    iterations : ARAP iterations of the last solve (0 in harmonic mode); converged : whether
+        the last solve met the tolerance (True in harmonic mode)
     weights : (n, h) per-vertex weights, column h is w_h
     keep : (m,) bool, the faces used (zero-area faces are left out)
     face_weights : (m', h) per-face weights of the kept faces, the mean of their corners
@@ -86,12 +116,18 @@ class PoissonPlan:
     """
 
     def __init__(self, vertices, faces, anchor, handles, *, order=1, blend="logexp",
-                 backend="auto"):
+                 mode="arap", live_iterations=LIVE_ITERATIONS, tolerance=TOLERANCE,
+                 max_iterations=MAX_ITERATIONS, backend="auto"):
         V, F = mesh.check(vertices, faces)
         n = len(V)
         if order not in ORDERS:
             raise ValueError(f"order: expected 1 (harmonic) or 2 (biharmonic), got {order!r}")
         self.blend = blend
+        self.mode = mode
+        self.live_iterations = live_iterations
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+        self.iterations, self.converged = 0, True
         anchor_set, handle_sets = _check_groups(anchor, handles, n)
 
         self.rest = V
@@ -144,6 +180,11 @@ class PoissonPlan:
         else:
             self._GtM = sp.csr_matrix((n, 0))
         self.handle_logs = np.zeros((h, 3))
+        self._local_global = arap.LocalGlobal(field)
+        self._laplacian = field.laplacian.tocsr()
+        self._size = float(np.linalg.norm(np.ptp(V, axis=0))) if n else 0.0
+        self._rotations = None  # (3, 3, n) vertex rotations and (n, 3) field rotation vectors
+        self._field_rotations = None  # of the last ARAP solve, for rotation_vectors()
 
     # ----------------------------------------------------------------------------------------
     # bind helpers
@@ -214,6 +255,44 @@ class PoissonPlan:
         self._blend = value
 
     @property
+    def mode(self):
+        return self._mode
+
+    @mode.setter
+    def mode(self, value):
+        if value not in MODES:
+            raise ValueError(f"mode: expected 'arap' or 'harmonic', got {value!r}")
+        self._mode = value
+
+    @property
+    def live_iterations(self):
+        return self._live_iterations
+
+    @live_iterations.setter
+    def live_iterations(self, value):
+        self._live_iterations = _count(value, "live_iterations")
+
+    @property
+    def max_iterations(self):
+        return self._max_iterations
+
+    @max_iterations.setter
+    def max_iterations(self, value):
+        self._max_iterations = _count(value, "max_iterations")
+
+    @property
+    def tolerance(self):
+        return self._tolerance
+
+    @tolerance.setter
+    def tolerance(self, value):
+        value = float(value)
+        if not value > 0.0:
+            raise ValueError(f"tolerance: expected a positive fraction of the mesh size, got "
+                             f"{value!r}")
+        self._tolerance = value
+
+    @property
     def n_handles(self):
         return len(self.handles)
 
@@ -233,7 +312,7 @@ class PoissonPlan:
         return (int(n_vertices) == len(self.rest) and faces.shape == self.faces.shape
                 and bool(np.array_equal(faces, self.faces)))
 
-    def evaluate(self, transforms, rotation_reference=None):
+    def evaluate(self, transforms, rotation_reference=None, iterations=None):
         """Edited positions for one affine map per handle.
 
         Parameters
@@ -244,12 +323,20 @@ class PoissonPlan:
             on the branch ``omega + 2 pi k u`` nearest to its reference (principal when None),
             so a handle at 270 deg is not read as -90 deg. Pass ``handle_logs`` of the previous
             frame, or the unwrapped rotation channels of an animation, to keep whole turns.
+        iterations : int or None, ARAP mode only. None (final quality): iterate until no
+            vertex moves by more than ``tolerance`` times the bounding-box diagonal, at most
+            ``max_iterations`` times; an int: exactly that many iterations (a live update
+            passes ``live_iterations``; 0 gives the log-exp solution the iteration starts
+            from).
 
         Returns
         -------
         (n, 3) positions: handle vertices exactly at ``A_h x + b_h``, the anchor and any
-        unconstrained island at rest. Sets ``handle_logs`` to the rotation vectors used.
+        unconstrained island at rest. Sets ``handle_logs`` to the rotation vectors used, and
+        ``iterations`` and ``converged``.
         """
+        if iterations is not None:
+            iterations = _count(iterations, "iterations")
         A, b, omega, maps = self._targets(transforms, rotation_reference)
         rhs = np.empty((len(self.rest), 3))
         for c in range(3):
@@ -258,9 +345,61 @@ class PoissonPlan:
         values = self._rest_fixed.copy()
         for i, slots in enumerate(self._handle_slots):
             values[slots] = self._rest_fixed[slots] @ A[i].T + b[i]
-        positions = self._solver.solve(rhs, values)
+        positions = self._solver.solve(rhs, values, overwrite_rhs=True)
         self.handle_logs = omega
+        self.iterations, self.converged = 0, True
+        if self._mode == "arap":
+            positions = self._refine(positions, omega, values, iterations)
         return positions
+
+    def _refine(self, positions, omega, values, iterations):
+        """ARAP local/global iterations from the log-exp solution (``core.arap``); the first
+        rotations are the field's, ``exp(sum_h w_vh hat(omega_h))`` at each vertex.
+
+        Each iteration is a local step (rotations from the current positions), the energy of
+        the pair, and a global step (one back-substitution). Anderson acceleration mixes the
+        last global steps; a mixed point whose energy is higher than the last accepted one is
+        dropped for the plain step (Peng et al. 2018), so the energy never grows."""
+        system = self._local_global
+        field = self.weights @ omega  # (n, 3) the field's rotation vector at each vertex
+        R = kernels.rodrigues(*field.T)
+        limit = self._max_iterations if iterations is None else iterations
+        step_tol = self._tolerance * self._size
+        laplacian = self._laplacian
+        mixer = arap.Anderson()
+        done, converged = 0, iterations is not None
+        x, best = positions, np.inf
+        image = None  # G(x) of the last accepted point
+        while done < limit:
+            M = system.covariances(x)
+            R_x = arap.improve_rotations(M, R)
+            energy = system.energy(laplacian, x, M, R_x)
+            if energy > best and image is not None:
+                # The mixed point is worse: take the plain step from the last accepted point.
+                mixer.reset()
+                x = image
+                M = system.covariances(x)
+                R_x = arap.improve_rotations(M, R)
+                energy = system.energy(laplacian, x, M, R_x)
+            best, R = energy, R_x
+            image = self._solver.solve(system.right_hand_side(R), values, overwrite_rhs=True)
+            done += 1
+            step = float(np.abs(image - x).max(initial=0.0))
+            if iterations is None and step <= step_tol:
+                x, converged = image, True
+                break
+            x = mixer.step(x, image) if done < limit else image
+        self.iterations, self.converged = done, converged
+        self._rotations, self._field_rotations = R, field
+        return x
+
+    def rotation_vectors(self):
+        """(n, 3) rotation vectors of the last ARAP solve's vertex rotations, each on the
+        branch nearest to the log-exp field's rotation there: a handle keyed to 720 deg gives
+        4 pi near the handle, not 0. None before the first ARAP solve."""
+        if self._rotations is None:
+            return None
+        return arap.rotation_vectors(self._rotations, self._field_rotations)
 
     def face_maps(self, transforms, rotation_reference=None):
         """The (m', 3, 3) target maps ``L_f`` of the kept faces that ``evaluate`` would use for
@@ -330,6 +469,14 @@ def _vertex_set(indices, name, n):
         raise ValueError(f"{name}: vertex index {bad} is out of range 0..{n - 1}: the group does "
                          "not belong to this mesh (was its topology changed?)")
     return arr
+
+
+def _count(value, name):
+    """A non-negative int, or ValueError naming the setting."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name}: expected a whole number of iterations (0 or more), got "
+                         f"{value!r}")
+    return int(value)
 
 
 def _check_groups(anchor, handles, n):

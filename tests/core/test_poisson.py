@@ -1,11 +1,14 @@
 """Poisson mesh editing with handles (core/poisson.py): the properties issue 4 asks for.
 
+These are the properties of the log-exp field itself, so every plan here is bound in
+``mode="harmonic"`` (the ARAP mode that refines it is tested in test_arap.py).
+
 Every mesh is generated here (a subdivided box bar along x, built with numpy only) and every
 random draw is seeded. Oracles come from scipy (expm, Rotation) and libigl (harmonic), never from
 the code under test; the reference solve uses the shared GradientField and DirichletSolver.
 """
 
-from typing import NamedTuple
+import functools
 
 import igl
 import numpy as np
@@ -14,7 +17,11 @@ import scipy.linalg
 from scipy.spatial.transform import Rotation
 
 from core import gradient_field, mesh, poisson, solve
+from edit_meshes import (affine, apply, bend_transform, ends, make_bar, make_cube, ring_areas,
+                         ring_turns, rotvec)
 from sampling import hat
+
+bind = functools.partial(poisson.bind, mode="harmonic")
 
 # Handle and anchor vertices are Dirichlet values: exact up to rounding (the issue's 1e-9).
 EXACT_RTOL = 1e-9
@@ -22,128 +29,9 @@ EXACT_RTOL = 1e-9
 MAP_ATOL = 1e-11
 
 
-# --------------------------------------------------------------------------------------------
-# Generated meshes
-
-
-class Bar(NamedTuple):
-    """A closed bar along x from 0 to ``length`` with cross-section ``[-w/2, w/2]^2``.
-
-    rings : (slices, 4 * cells) lateral vertex indices; row i is the cross-section at x[i],
-        counter-clockwise about +x
-    """
-
-    V: np.ndarray
-    F: np.ndarray
-    rings: np.ndarray
-    x: np.ndarray
-
-
-def make_bar(length=12.0, width=0.4, cells=4, slices=97):
-    """Subdivided box bar: ``cells`` edges per side of the cross-section, ``slices`` rings, grid
-    end caps. Lateral quads alternate their diagonals so a twist has no preferred handedness."""
-    k = cells
-    step = width / k
-    half = 0.5 * width
-    r = np.arange(4 * k)
-    side, t = r // k, r % k
-    y = np.choose(side, [-half + t * step, np.full(4 * k, half), half - t * step,
-                         np.full(4 * k, -half)])
-    z = np.choose(side, [np.full(4 * k, -half), -half + t * step, np.full(4 * k, half),
-                         half - t * step])
-    x = np.linspace(0.0, length, slices)
-    lateral = np.empty((slices, 4 * k, 3))
-    lateral[..., 0] = x[:, None]
-    lateral[..., 1] = y[None]
-    lateral[..., 2] = z[None]
-    rings = np.arange(slices * 4 * k).reshape(slices, 4 * k)
-
-    i, j = np.meshgrid(np.arange(slices - 1), np.arange(4 * k), indexing="ij")
-    a, b = rings[i, j].ravel(), rings[i + 1, j].ravel()
-    c, d = rings[i + 1, (j + 1) % (4 * k)].ravel(), rings[i, (j + 1) % (4 * k)].ravel()
-    even = ((i + j) % 2 == 0).ravel()[:, None]
-    faces = [np.where(even, np.stack([a, d, c], 1), np.stack([a, d, b], 1)),
-             np.where(even, np.stack([a, c, b], 1), np.stack([d, c, b], 1))]
-
-    V = [lateral.reshape(-1, 3)]
-    count = slices * 4 * k
-    iy, iz = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
-    on_ring = np.full((k + 1, k + 1), -1)
-    for mask, value in ((iz == 0) & (iy < k), iy), ((iy == k) & (iz < k), k + iz), \
-            ((iz == k) & (iy > 0), 3 * k - iy), ((iy == 0) & (iz > 0), 4 * k - iz):
-        on_ring[mask] = value[mask]
-    inner = on_ring < 0
-    for end, x_end, flip in ((0, 0.0, True), (slices - 1, length, False)):
-        grid = np.empty((k + 1, k + 1), dtype=np.int64)
-        grid[~inner] = rings[end, on_ring[~inner]]
-        grid[inner] = count + np.arange(inner.sum())
-        count += int(inner.sum())
-        V.append(np.stack([np.full(inner.sum(), x_end), -half + iy[inner] * step,
-                           -half + iz[inner] * step], axis=1))
-        p, q = grid[:-1, :-1].ravel(), grid[1:, :-1].ravel()
-        s, u = grid[1:, 1:].ravel(), grid[:-1, 1:].ravel()
-        tri = np.concatenate([np.stack([p, q, s], 1), np.stack([p, s, u], 1)])
-        faces.append(tri[:, ::-1] if flip else tri)
-    return Bar(np.concatenate(V), np.concatenate(faces).astype(np.int64), rings, x)
-
-
-def make_cube(center, size=1.0):
-    V = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
-    V = (V - 0.5) * size + np.asarray(center, dtype=float)
-    F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
-    return V, F
-
-
-def ring_areas(positions, rings):
-    """Area of each cross-section polygon (norm of its vector area), (slices,)."""
-    P = positions[rings]
-    return 0.5 * np.linalg.norm(np.cross(P, np.roll(P, -1, axis=1)).sum(axis=1), axis=1)
-
-
-def ends(bar, length_fraction=0.0):
-    """Anchor = the x = 0 end (cap and first ring), handle = the far end."""
-    x = bar.V[:, 0]
-    L = bar.x[-1]
-    tol = 1e-9 + length_fraction * L
-    return np.flatnonzero(x <= tol), np.flatnonzero(x >= L - tol)
-
-
-# --------------------------------------------------------------------------------------------
-# Transforms
-
-
-def affine(R=None, translation=(0.0, 0.0, 0.0), center=(0.0, 0.0, 0.0)):
-    """4x4 map ``x -> R (x - center) + center + translation`` (R = I when None)."""
-    R = np.eye(3) if R is None else np.asarray(R, dtype=float)
-    center = np.asarray(center, dtype=float)
-    M = np.eye(4)
-    M[:3, :3] = R
-    M[:3, 3] = center - R @ center + np.asarray(translation, dtype=float)
-    return M
-
-
-def rotvec(v):
-    return Rotation.from_rotvec(v).as_matrix()
-
-
-def apply(M, P):
-    return P @ M[:3, :3].T + M[:3, 3]
-
-
 def assert_exact(actual, expected, err_msg=""):
     scale = max(1.0, np.abs(expected).max())
     np.testing.assert_allclose(actual, expected, rtol=0, atol=EXACT_RTOL * scale, err_msg=err_msg)
-
-
-def bend_transform(bar, degrees=90.0):
-    """The far end turned about z and carried to where an arc of the bar's length puts it."""
-    L = bar.x[-1]
-    turn = np.radians(degrees)
-    radius = L / turn
-    end = np.array([L, 0.0, 0.0])
-    target = np.array([radius * np.sin(turn), radius * (1.0 - np.cos(turn)), 0.0])
-    return affine(rotvec([0.0, 0.0, turn]), target - end, end)
 
 
 def cross_section_means(values, centroid_x, length, bins=12):
@@ -159,7 +47,7 @@ def bar():
 @pytest.fixture(scope="module")
 def bar_plan(bar):
     anchor, handle = ends(bar)
-    return poisson.bind(bar.V, bar.F, anchor, [handle])
+    return bind(bar.V, bar.F, anchor, [handle])
 
 
 # --------------------------------------------------------------------------------------------
@@ -180,7 +68,7 @@ def _backends():
 def test_handles_land_exactly_and_anchor_stays(bar, rng, order, blend, backend):
     anchor, handle = ends(bar)
     middle = np.flatnonzero(np.abs(bar.V[:, 0] - 6.0) < 1e-9)
-    plan = poisson.bind(bar.V, bar.F, anchor, [handle, middle], order=order, blend=blend,
+    plan = bind(bar.V, bar.F, anchor, [handle, middle], order=order, blend=blend,
                         backend=backend)
     assert plan.backend == backend
     stretch = np.diag([1.5, 0.8, 1.2]) @ rotvec(rng.normal(size=3))
@@ -198,7 +86,7 @@ def test_handles_land_exactly_and_anchor_stays(bar, rng, order, blend, backend):
 @pytest.mark.parametrize("backend", _backends())
 def test_identity_transforms_give_the_rest_mesh(bar, backend):
     anchor, handle = ends(bar)
-    plan = poisson.bind(bar.V, bar.F, anchor, [handle], backend=backend)
+    plan = bind(bar.V, bar.F, anchor, [handle], backend=backend)
     P = plan.evaluate(np.eye(4)[None])
     np.testing.assert_allclose(P, bar.V, rtol=0, atol=1e-10)
 
@@ -207,7 +95,7 @@ def test_solve_matches_the_shared_poisson_system(bar, rng):
     """The plan's right-hand side skips the tangent projector P_f (exact, as every gradient lies
     in its face's plane): the positions equal GradientField.divergence + DirichletSolver."""
     anchor, handle = ends(bar)
-    plan = poisson.bind(bar.V, bar.F, anchor, [handle])
+    plan = bind(bar.V, bar.F, anchor, [handle])
     M = affine(rotvec([0.4, -1.1, 0.7]) @ np.diag([1.3, 0.9, 1.1]), [0.5, 1.0, -0.3])
     P = plan.evaluate(M[None])
     field = gradient_field.GradientField(bar.V, bar.F)
@@ -258,7 +146,7 @@ def test_linear_blend_collapses_a_half_turn(bar):
     """The comparison mode: (I + R_pi) / 2 is singular, so the middle cross-section collapses
     and the twist test above fails for it."""
     anchor, handle = ends(bar)
-    plan = poisson.bind(bar.V, bar.F, anchor, [handle], blend="linear")
+    plan = bind(bar.V, bar.F, anchor, [handle], blend="linear")
     P = plan.evaluate(affine(rotvec([np.pi, 0.0, 0.0]))[None])
     ratio = ring_areas(P, bar.rings) / ring_areas(bar.V, bar.rings)
     assert ratio.min() < 0.1, ratio.min()
@@ -267,18 +155,10 @@ def test_linear_blend_collapses_a_half_turn(bar):
     assert (ring_areas(P, bar.rings) / ring_areas(bar.V, bar.rings)).min() > 0.9
 
 
-def ring_turns(P, bar):
-    """Twist angle of every cross-section about x (radians), unwrapped along the bar."""
-    rel = P[bar.rings[:, 0]] - P[bar.rings].mean(axis=1)
-    rest = bar.V[bar.rings[:, 0]] - bar.V[bar.rings].mean(axis=1)
-    angle = np.arctan2(rel[:, 2], rel[:, 1]) - np.arctan2(rest[:, 2], rest[:, 1])
-    return np.unwrap(angle)
-
-
 def test_keyframed_two_turns_twist_two_full_turns(bar):
     """A control keyed 0 -> 720 deg, tracked frame by frame: the part twists twice around."""
     anchor, handle = ends(bar)
-    plan = poisson.bind(bar.V, bar.F, anchor, [handle])
+    plan = bind(bar.V, bar.F, anchor, [handle])
     for degrees in range(20, 721, 20):
         P = plan.evaluate(affine(rotvec([np.radians(degrees), 0.0, 0.0]))[None],
                        rotation_reference=plan.handle_logs)
@@ -337,8 +217,8 @@ def test_still_handle_acts_as_anchor(bar, rng):
     anchor, handle = ends(bar)
     middle = np.flatnonzero(np.abs(bar.V[:, 0] - 4.0) < 1e-9)
     M = affine(rotvec([0.3, 1.2, -0.4]) * 1.0, [0.0, 2.0, 1.0], bar.V[handle].mean(0))
-    two = poisson.bind(bar.V, bar.F, anchor, [handle, middle]).evaluate(np.stack([M, np.eye(4)]))
-    one = poisson.bind(bar.V, bar.F, np.concatenate([anchor, middle]), [handle]).evaluate(M[None])
+    two = bind(bar.V, bar.F, anchor, [handle, middle]).evaluate(np.stack([M, np.eye(4)]))
+    one = bind(bar.V, bar.F, np.concatenate([anchor, middle]), [handle]).evaluate(M[None])
     np.testing.assert_allclose(two, one, rtol=0, atol=1e-10)
 
 
@@ -349,7 +229,7 @@ def test_two_handles_mirror_symmetric_bend(bar):
     x = bar.V[:, 0]
     anchor = np.flatnonzero(np.abs(x - L / 2) < 1e-9)
     left, right = np.flatnonzero(x <= 1e-9), np.flatnonzero(x >= L - 1e-9)
-    plan = poisson.bind(bar.V, bar.F, anchor, [left, right])
+    plan = bind(bar.V, bar.F, anchor, [left, right])
     turn = np.radians(40.0)
     Mr = affine(rotvec([0.0, 0.0, turn]), [0.0, 1.5, 0.0], [L, 0.0, 0.0])
     Ml = affine(rotvec([0.0, 0.0, -turn]), [0.0, 1.5, 0.0], [0.0, 0.0, 0.0])
@@ -369,7 +249,7 @@ def test_two_handles_mirror_symmetric_bend(bar):
 
 def test_two_handles_without_anchor_translate_the_mesh(bar):
     anchor, handle = ends(bar)
-    plan = poisson.bind(bar.V, bar.F, None, [anchor, handle])
+    plan = bind(bar.V, bar.F, None, [anchor, handle])
     t = np.array([0.3, -2.0, 5.0])
     P = plan.evaluate(np.stack([affine(translation=t)] * 2))
     np.testing.assert_allclose(P, bar.V + t, rtol=0, atol=1e-9)
@@ -402,7 +282,7 @@ def test_face_maps_of_several_handles(rng, rotation, stretch):
     bar = make_bar(length=6.0, width=0.5, cells=2, slices=13)
     x = bar.V[:, 0]
     groups = [np.flatnonzero(np.abs(x - v) < 1e-9) for v in (0.0, 3.0, 6.0)]
-    plan = poisson.bind(bar.V, bar.F, None, groups)
+    plan = bind(bar.V, bar.F, None, groups)
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
     Q = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
@@ -462,7 +342,7 @@ def test_weights_match_igl_harmonic(order):
     anchor = np.flatnonzero(x <= 1e-9)
     h0 = np.flatnonzero(np.abs(x - 3.0) < 1e-9)
     h1 = np.flatnonzero(x >= 6.0 - 1e-9)
-    plan = poisson.bind(bar.V, bar.F, anchor, [h0, h1], order=order)
+    plan = bind(bar.V, bar.F, anchor, [h0, h1], order=order)
     b = np.concatenate([anchor, h0, h1])
     bc = np.zeros((len(b), 2))
     bc[len(anchor):len(anchor) + len(h0), 0] = 1.0
@@ -475,7 +355,7 @@ def test_weights_match_igl_harmonic(order):
 
 def test_biharmonic_order_bends_smoothly(bar):
     anchor, handle = ends(bar)
-    plan = poisson.bind(bar.V, bar.F, anchor, [handle], order=2)
+    plan = bind(bar.V, bar.F, anchor, [handle], order=2)
     assert plan.order == 2
     M = bend_transform(bar)
     P = plan.evaluate(M[None])
@@ -487,8 +367,8 @@ def test_biharmonic_order_bends_smoothly(bar):
     assert np.all(np.diff(means) > 0.0) and means[-1] > 80.0
     # Biharmonic weights leave the constraints with zero slope: the first bin turns less than
     # with harmonic weights.
-    harmonic = poisson.bind(bar.V, bar.F, anchor, [handle]).distortion(
-        poisson.bind(bar.V, bar.F, anchor, [handle]).evaluate(M[None]))
+    harmonic = bind(bar.V, bar.F, anchor, [handle]).distortion(
+        bind(bar.V, bar.F, anchor, [handle]).evaluate(M[None]))
     first = cross_section_means(np.degrees(harmonic.angle), centroid_x, bar.x[-1])[0]
     assert means[0] < first
 
@@ -516,12 +396,12 @@ def test_bad_groups_are_reported_in_words(bar):
     ]
     for args, words in cases:
         with pytest.raises(ValueError) as info:
-            poisson.bind(*args)
+            bind(*args)
         assert words in str(info.value), (words, str(info.value))
     with pytest.raises(ValueError, match="order"):
-        poisson.bind(V, F, anchor, [handle], order=3)
+        bind(V, F, anchor, [handle], order=3)
     with pytest.raises(ValueError, match="blend"):
-        poisson.bind(V, F, anchor, [handle], blend="slerp")
+        bind(V, F, anchor, [handle], blend="slerp")
 
 
 def test_bad_transforms_are_reported_and_leave_the_plan_unchanged(bar_plan):
@@ -551,14 +431,14 @@ def test_zero_area_faces_are_left_out_and_reported(bar, order):
     # A sliver with two corners on the same vertex and one with three collinear corners.
     r = bar.rings
     extra = np.array([[r[10, 0], r[10, 0], r[11, 1]], [r[10, 0], r[20, 0], r[30, 0]]])
-    plan = poisson.bind(V, np.concatenate([F, extra]), anchor, [handle], order=order)
+    plan = bind(V, np.concatenate([F, extra]), anchor, [handle], order=order)
     assert any("2 zero-area face" in w for w in plan.warnings), plan.warnings
     assert plan.keep.sum() == len(F)
     M = bend_transform(bar)
     P = plan.evaluate(M[None])
     assert np.all(np.isfinite(P))
     assert_exact(P[handle], apply(M, V[handle]))
-    reference = poisson.bind(V, F, anchor, [handle], order=order).evaluate(M[None])
+    reference = bind(V, F, anchor, [handle], order=order).evaluate(M[None])
     np.testing.assert_allclose(P, reference, rtol=0, atol=1e-9)
     d = plan.distortion(P)
     assert np.all(np.isnan(d.angle[-2:])) and np.all(np.isfinite(d.angle[:-2]))
@@ -570,13 +450,13 @@ def test_unconstrained_island_and_loose_vertex_stay_at_rest(bar, order):
     Vc, Fc = make_cube(center=(5.0, 4.0, 0.0))
     V = np.concatenate([bar.V, Vc, [[9.0, 9.0, 9.0]]])
     F = np.concatenate([bar.F, Fc + len(bar.V)])
-    plan = poisson.bind(V, F, anchor, [handle], order=order)
+    plan = bind(V, F, anchor, [handle], order=order)
     assert any("1 island" in w and "8 vertices" in w for w in plan.warnings), plan.warnings
     assert any("1 vertex" in w and "no face" in w for w in plan.warnings), plan.warnings
     M = bend_transform(bar)
     P = plan.evaluate(M[None])
     np.testing.assert_array_equal(P[len(bar.V):], V[len(bar.V):])
-    alone = poisson.bind(bar.V, bar.F, anchor, [handle], order=order).evaluate(M[None])
+    alone = bind(bar.V, bar.F, anchor, [handle], order=order).evaluate(M[None])
     np.testing.assert_allclose(P[:len(bar.V)], alone, rtol=0, atol=1e-9)
     assert np.all(plan.weights[len(bar.V):] == 0.0)
 
@@ -587,7 +467,7 @@ def test_island_with_its_own_handle_moves_with_it(bar):
     V = np.concatenate([bar.V, Vc])
     F = np.concatenate([bar.F, Fc + len(bar.V)])
     cube_handle = np.arange(len(bar.V), len(bar.V) + 2)
-    plan = poisson.bind(V, F, anchor, [handle, cube_handle])
+    plan = bind(V, F, anchor, [handle, cube_handle])
     assert not plan.warnings
     M = affine(rotvec([0.0, 0.5, 0.0]), [1.0, 0.0, 0.0], Vc.mean(0))
     P = plan.evaluate(np.stack([np.eye(4), M]))
@@ -633,7 +513,7 @@ def test_evaluate_depends_only_on_its_transforms(bar):
     # A plan is bound once and evaluated per frame: a frame must not depend on the frames
     # evaluated before it (no state but the explicit rotation reference).
     anchor, handle = ends(bar)
-    plan = poisson.bind(bar.V, bar.F, anchor, [handle])
+    plan = bind(bar.V, bar.F, anchor, [handle])
     M = bend_transform(bar, 60.0)
     first = plan.evaluate(M[None])
     plan.evaluate(bend_transform(bar, 20.0)[None])

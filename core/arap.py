@@ -1,0 +1,163 @@
+"""As-rigid-as-possible refinement (Sorkine and Alexa 2007) on the Poisson system of an edit.
+
+ALGORITHMS.md section 7: spreading a handle's rotation harmonically bends a body smoothly from
+anchor to handle, while an elastic body bends where it must and stays rigid elsewhere. The
+local/global iteration fixes that, starting from the log-exp solution:
+
+- **local step**: every vertex v gets the rotation ``R_v`` that best carries its one-ring of
+  faces from rest to now: it maximises ``tr(R_v^T M_v)``, ``M_v = sum_{f ni v} a_f J_f`` with
+  ``J_f`` the gradient of the current positions on face f (the 3x3 map from the rest face);
+- **global step**: face f's target gradient is the mean of its corners' rotations,
+  ``T_f = (R_a + R_b + R_c) / 3``, and the positions are the Poisson solve with targets
+  ``T_f P_f``: the system ``(G^T M G) x = G^T M T`` whose matrix, the cotangent Laplacian with
+  the handles and anchor fixed, was factored at Bind. Nothing is refactored per frame.
+
+With these targets the energy is libigl's "spokes and rims" ARAP (Chao et al. 2010; every
+edge of a face measured against each corner's rotation), up to a constant: the shared vertex
+rotations give the surface the bending stiffness a per-face rotation lacks (per-face rotations
+let a closed surface crumple and lose volume as the iteration converges).
+
+Both steps are sparse products with matrices built once (``C = 3 K^T``, rows of ``M_v`` from
+the positions; ``K``, the right-hand side from the rotations). The rotation fit is not an SVD
+per vertex (a batched ``np.linalg.svd`` of 200k 3x3 matrices took 2.6 s here): each local step
+improves the previous rotations by one step of Mueller et al.'s rotation extraction (2016),
+``R <- exp(hat(w)) R``, ``w = sum_i r_i x m_i / |sum_i r_i . m_i|`` over the columns, which
+converges to the polar rotation of ``M_v`` as the iteration goes on. The first rotations are
+the log-exp field's own, so they start on the field's branch, and ``rotation_vectors`` reads
+them back on the branch nearest to it: a 720 deg twist stays two turns.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import kernels, so3
+
+
+class LocalGlobal:
+    """The sparse operators of the local/global iteration for one bound mesh.
+
+    Parameters
+    ----------
+    field : gradient_field.GradientField of the rest mesh (its kept faces and area-weighted
+        corner gradients); the global step's matrix is its ``laplacian``
+
+    Attributes
+    ----------
+    n : number of vertices
+    """
+
+    def __init__(self, field):
+        n = field.n
+        F = field.faces
+        m = len(F)
+        h = field.corner_gradients  # (2 corners, 3 directions, m): a_f grad(phi_k)
+        # K_d[v, u]: face f's corner-k product (T_f h_fk)[c] goes to f_k with + and to f_2 with
+        # - (GradientField.divergence_of_products), and T_f = sum_j R_{f_j} / 3; so
+        # rhs[:, c] = sum_d K_d @ R[c, d, :]. Stacked K = [K_0 K_1 K_2] (n, 3n).
+        rows, cols, vals = [], [], []
+        for k in range(2):
+            for sign, target in ((1.0, F[:, k]), (-1.0, F[:, 2])):
+                for j in range(3):
+                    for d in range(3):
+                        rows.append(target)
+                        cols.append(d * n + F[:, j])
+                        vals.append(sign * h[k, d] / 3.0)
+        if m:
+            rows, cols, vals = (np.concatenate(a) for a in (rows, cols, vals))
+        else:
+            rows = cols = np.zeros(0, dtype=np.int64)
+            vals = np.zeros(0)
+        self._K = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * n))
+        # M_v[c, d] = sum_{f ni v} a_f J_f[c, d] with J_f = sum_k (x_{f_k} - x_{f_2}) grad(phi_k)^T
+        # is the transpose of the same sums: C = 3 K^T, (3n, n), rows d * n + v.
+        self._C = (3.0 * self._K.T).tocsr()
+        self.n = n
+
+    def covariances(self, X):
+        """``M_v = sum_{f ni v} a_f J_f`` for positions X (n, 3): (3, 3, n), entry [c, d]."""
+        stacked = self._C @ X  # (3n, 3): row d * n + v, column c
+        return np.ascontiguousarray(np.transpose(stacked.reshape(3, self.n, 3), (2, 0, 1)))
+
+    def right_hand_side(self, R):
+        """``G^T M T`` (n, 3) for vertex rotations R (3, 3, n), ``T_f`` the mean over corners."""
+        stacked = np.transpose(R, (1, 2, 0)).reshape(3 * self.n, 3)  # row d * n + u, col c
+        return self._K @ stacked
+
+    def energy(self, laplacian, X, M, R):
+        """The ARAP energy ``sum_f a_f / 3 sum_{v in f} |J_f - R_v P_f|^2`` less its constant
+        ``2 sum_f a_f``: ``tr(X^T L X) - 2/3 sum_v tr(R_v^T M_v)`` (``|J_f|^2`` sums to the
+        Laplacian's quadratic form, ``J_f P_f = J_f``, ``|P_f|^2 = 2``), for M =
+        ``covariances(X)``; no per-face work."""
+        quadratic = float(np.einsum("nc,nc->", X, laplacian @ X))
+        return quadratic - (2.0 / 3.0) * float(np.einsum("cdn,cdn->", R, M))
+
+
+class Anderson:
+    """Anderson acceleration (type II, Walker and Ni 2011) of a fixed-point iteration
+    ``x <- G(x)``, as Peng et al. (2018) use it for local/global solvers: the next point is
+    the combination of the last ``depth`` images whose residuals ``G(x) - x`` best cancel.
+    The caller guards it with the energy and calls ``reset`` when a step is rejected."""
+
+    def __init__(self, depth=5):
+        self.depth = depth
+        self.reset()
+
+    def reset(self):
+        self._g = self._f = None
+        self._dg, self._df = [], []
+
+    def step(self, x, g):
+        """The accelerated point from the current point x and its image g = G(x)."""
+        f = (g - x).reshape(-1)
+        gv = g.reshape(-1)
+        if self._f is not None:
+            self._df.append(f - self._f)
+            self._dg.append(gv - self._g)
+            if len(self._df) > self.depth:
+                self._df.pop(0)
+                self._dg.pop(0)
+        self._f, self._g = f, gv
+        if not self._df:
+            return g
+        dF = np.stack(self._df, axis=1)
+        gamma = np.linalg.lstsq(dF, f, rcond=None)[0]
+        return (gv - np.stack(self._dg, axis=1) @ gamma).reshape(g.shape)
+
+
+def improve_rotations(M, R, steps=1):
+    """Rotations nearer to the polar rotations of M: ``steps`` of Mueller et al.'s update.
+
+    M : (3, 3, n) matrices; R : (3, 3, n) rotations to start from (per component). Returns new
+    (3, 3, n) rotations; each step turns R by ``w = sum_i r_i x m_i / |sum_i r_i . m_i|`` (the
+    columns r_i of R, m_i of M), a Gauss-Newton step on ``tr(R^T M)``. Where M is zero (a
+    vertex with no face) the rotation is kept.
+    """
+    for _ in range(steps):
+        wx = R[1, 0] * M[2, 0] - R[2, 0] * M[1, 0]
+        wy = R[2, 0] * M[0, 0] - R[0, 0] * M[2, 0]
+        wz = R[0, 0] * M[1, 0] - R[1, 0] * M[0, 0]
+        trace = R[0, 0] * M[0, 0] + R[1, 0] * M[1, 0] + R[2, 0] * M[2, 0]
+        for i in (1, 2):
+            wx += R[1, i] * M[2, i] - R[2, i] * M[1, i]
+            wy += R[2, i] * M[0, i] - R[0, i] * M[2, i]
+            wz += R[0, i] * M[1, i] - R[1, i] * M[0, i]
+            trace += R[0, i] * M[0, i] + R[1, i] * M[1, i] + R[2, i] * M[2, i]
+        scale = np.abs(trace)
+        scale = np.where(scale > 0.0, 1.0 / np.where(scale > 0.0, scale, 1.0), 0.0)
+        R = _compose(kernels.rodrigues(wx * scale, wy * scale, wz * scale), R)
+    return R
+
+
+def _compose(A, B):
+    """Per-component products ``A_v B_v`` of (3, 3, n) stacks."""
+    out = np.empty_like(B)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return out
+
+
+def rotation_vectors(R, reference):
+    """Rotation vectors (n, 3) of vertex rotations R (3, 3, n) on the branch nearest to
+    ``reference`` (n, 3), the log-exp field's rotation vectors: whole turns are kept."""
+    return so3.log_trusted(np.moveaxis(R, -1, 0), reference=reference)
