@@ -1,5 +1,10 @@
 """Live Poisson editing: control objects move handle regions, the mesh follows at once.
 
+In ARAP mode a viewport update runs ``live_iterations`` ARAP iterations; once the controls have
+been still for ``SETTLE_SECONDS`` (the user let go, or playback stopped) the shown frame is
+solved again at final quality, which Bake and Apply always use (the core iterates until the
+result has converged). Renders use final quality.
+
 Bind stores each control's world matrix (and its Euler channels); a handle's transform is
 then, in the mesh's own space, ``W_now^-1 C_now C_bind^-1 W_bind`` (W the mesh's world matrix,
 C the control's), so moving mesh and controls together changes nothing. The rotation branch
@@ -18,6 +23,8 @@ from . import bridge, live
 
 RESULT_KEY = "LogExp Edit"
 BLEND = {"LOGEXP": "logexp", "LINEAR": "linear"}
+MODE = {"ARAP": "arap", "HARMONIC": "harmonic"}
+SETTLE_SECONDS = 0.3
 _EULER_STEP = math.radians(60.0)  # channel samples closer than 180 deg: no branch is skipped
 
 
@@ -26,11 +33,20 @@ def _matrix(values):
 
 
 class EditRuntime(live.Runtime):
+    """The edit's runtime; besides the shared state it keeps, per object, what quality the
+    shown result has and whether a final solve is due once the controls are still."""
+
     tool = "edit"
     attr = "logexp_edit"
     result_name = RESULT_KEY
     applied_name = "LogExp Edit Applied"
     select_message = "Select a mesh object to edit"
+
+    def __init__(self):
+        super().__init__()
+        self._quality = {}
+        self._settling = set()
+        self._settle_callback = self._settle  # one object, so a timer can be moved on
 
     def plan_key(self, obj):
         s = obj.logexp_edit
@@ -70,7 +86,8 @@ class EditRuntime(live.Runtime):
         if len(faces) == 0:
             raise ValueError(f'"{obj.name}" has no faces to edit')
         return poisson.bind(bridge.rest_positions(obj), faces, anchor, handles,
-                            order=int(s.order), blend=BLEND[s.blend])
+                            order=int(s.order), blend=BLEND[s.blend], mode=MODE[s.mode],
+                            live_iterations=s.live_iterations)
 
     def on_bind(self, obj, plan):
         """Save where the mesh and every control are now: handle motion counts from here."""
@@ -124,17 +141,66 @@ class EditRuntime(live.Runtime):
         mats = [bridge.world_matrix(obj)] + [bridge.world_matrix(h.control) if h.control
                                              else np.zeros((4, 4)) for h in s.handles]
         channels = [bridge.rotation_euler(h.control) if h.control else () for h in s.handles]
-        return (np.array(mats), tuple(channels), s.blend)
+        return (np.array(mats), tuple(channels), s.blend, s.mode, s.live_iterations)
 
-    def evaluate(self, obj, plan=None, inputs=None):
+    def evaluate(self, obj, plan=None, inputs=None, live_quality=False):
+        """Positions at final quality (Bake, Apply, renders), or at live quality."""
         plan = plan or self.get_plan(obj)
         s = obj.logexp_edit
         plan.blend = BLEND[s.blend]
+        plan.mode = MODE[s.mode]
+        plan.live_iterations = s.live_iterations
         transforms, references = self.handle_transforms(obj)
-        X = plan.evaluate(transforms, rotation_reference=references)
+        X = plan.evaluate(transforms, rotation_reference=references,
+                          iterations=plan.live_iterations if live_quality else None)
         for h, log in zip(s.handles, plan.handle_logs):
             h.last_log = tuple(float(v) for v in log)
+        self._quality[obj.name_full] = self._describe(plan, live_quality)
         return X
+
+    def evaluate_live(self, obj, inputs):
+        quick = obj.logexp_edit.mode == "ARAP" and not bridge.is_rendering()
+        X = self.evaluate(obj, inputs=inputs, live_quality=quick)
+        if quick:
+            self._settling.add(obj.name_full)
+            bridge.call_later(self._settle_callback, SETTLE_SECONDS)
+        return X
+
+    def _settle(self):
+        """Timer: the controls have been still, so solve the shown frames at final quality.
+        Objects whose inputs changed since are left to their next update."""
+        names, self._settling = self._settling, set()
+        for name in names:
+            obj = bridge.object_named(name)
+            if obj is None or not obj.logexp_edit.bound:
+                continue
+            try:
+                if live.same_as_last(self.tool, obj, self.inputs(obj)):
+                    key = obj.logexp_edit.result_key or self.result_name
+                    bridge.write_key(obj, key, self.evaluate(obj))
+            except ValueError as err:
+                self.set_status(obj, str(err))
+        return None  # once
+
+    @staticmethod
+    def _describe(plan, live_quality):
+        if plan.mode != "arap":
+            return ""
+        if live_quality:
+            return f"live, {plan.iterations} iteration(s)"
+        state = "converged" if plan.converged else "stopped at the limit"
+        return f"final, {state} after {plan.iterations} iteration(s)"
+
+    def quality(self, obj):
+        """What the shown result is (for the panel): live or final, and its iterations."""
+        return self._quality.get(obj.name_full, "")
+
+    def forget(self, obj=None):
+        super().forget(obj)
+        if obj is None:
+            self._quality.clear()
+        else:
+            self._quality.pop(obj.name_full, None)
 
     def restart(self, obj, plan):
         """Forget the handles' last rotation vectors: turns are tracked afresh from Bind."""

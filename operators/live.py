@@ -36,6 +36,12 @@ def unchanged(tool_name, obj, inputs):
     return same
 
 
+def same_as_last(tool_name, obj, inputs):
+    """True when ``inputs`` equal those of the last evaluation of ``obj`` (records nothing)."""
+    previous = _last_inputs.get((tool_name, obj.name_full))
+    return previous is not None and _equal(previous, inputs)
+
+
 def invalidate(tool_name=None, obj=None):
     """Forget recorded inputs so the next evaluation runs."""
     if tool_name is None:
@@ -173,7 +179,8 @@ class Runtime:
     ``inputs(obj)`` (what a frame depends on besides the plan) and
     ``evaluate(obj, plan=None, inputs=None)`` (positions; it may reuse what ``inputs`` read);
     optionally ``check_object(obj)`` / ``check_data(obj)`` (more checks),
-    ``watched(obj)``, ``note(obj)`` (a message after a good frame, e.g. fallbacks
+    ``watched(obj)``, ``evaluate_live(obj, inputs)`` (a cheaper quality for viewport
+    updates), ``note(obj)`` (a message after a good frame, e.g. fallbacks
     the core reported), ``on_bind(obj, plan)`` (tool state saved at Bind) and
     ``restart(obj, plan)`` (drop state carried between frames before a bake).
     """
@@ -224,6 +231,11 @@ class Runtime:
 
     def watched(self, obj):
         return set()
+
+    def evaluate_live(self, obj, inputs):
+        """Positions for a viewport update (``apply``); tools with a cheaper live quality
+        override it, ``evaluate`` stays the final quality that Bake and Apply use."""
+        return self.evaluate(obj, inputs=inputs)
 
     def note(self, obj):
         return ""
@@ -305,7 +317,7 @@ class Runtime:
             inputs = self.inputs(obj)
             if self.cached(obj) is not None and unchanged(self.tool, obj, inputs):
                 return False  # same plan, same inputs: the key already holds this result
-            X = self.evaluate(obj, inputs=inputs)
+            X = self.evaluate_live(obj, inputs)
         except ValueError as err:
             self._status[obj.name_full] = str(err)
             invalidate(self.tool, obj)

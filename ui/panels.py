@@ -165,8 +165,19 @@ class LOGEXP_PT_edit(_MeshToolPanel, bpy.types.Panel):
         layout.label(text="Handles (vertex group, control object)")
         draw_list(layout, "LOGEXP_UL_edit_handles", s, "handles", "handle_index", "edit_handle")
         col = split_column(layout)
+        col.prop(s, "mode")
         col.prop(s, "order")
-        col.prop(s, "blend")
+        if s.mode == "ARAP":
+            col.prop(s, "live_iterations")
+            box = layout.box()
+            box.label(text=f"While moving: {s.live_iterations} iteration(s) per update",
+                      icon="PLAY")
+            box.label(text="At rest, Bake, Apply: iterated until converged", icon="CHECKMARK")
+            shown = edit_live.runtime.quality(obj)
+            if shown:
+                box.label(text=f"Shown: {shown}", icon="INFO")
+        else:
+            col.prop(s, "blend")
         draw_keep(layout, edit_live.runtime, obj)
 
 

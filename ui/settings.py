@@ -112,6 +112,16 @@ class LOGEXP_PG_edit(_BoundTool, bpy.types.PropertyGroup):
         ("LINEAR", "Linear Matrices", "Blend 3x3 matrices linearly (collapses twists; for "
          "comparison)"),
     ])
+    mode: EnumProperty(name="Mode", default="ARAP", update=on_setting_changed, items=[
+        ("ARAP", "ARAP", "As rigid as possible: the log-exp edit refined so the mesh bends "
+         "where it must and stays rigid elsewhere; whole turns of the handles are kept"),
+        ("HARMONIC", "Harmonic", "The handles' rotations and scales spread smoothly over the "
+         "mesh by the falloff weights: a stylised, even bend"),
+    ])
+    live_iterations: IntProperty(
+        name="Live Iterations", default=4, min=0, soft_max=20, update=on_setting_changed,
+        description="ARAP iterations per viewport update while a control moves; Bake, Apply "
+        "and a control coming to rest iterate until the result has converged")
     bind_matrix: FloatVectorProperty(size=16, options={"HIDDEN"})
 
 

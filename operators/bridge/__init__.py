@@ -10,7 +10,7 @@ Everything crosses as numpy arrays: positions ``(n, 3)`` float64, triangles ``(m
 - ``cache``: point-cache files and the Mesh Cache modifier;
 - ``objects``: matrices, rotation channels, library links, selection;
 - ``anim``: transform f-curves, sampling and keying transforms, keyed properties;
-- ``scene``: frames, render locking, depsgraph updates.
+- ``scene``: frames, render locking, timers, depsgraph updates.
 
 Every public name of the rooms is also a name of this package (``bridge.triangles``).
 """
@@ -31,5 +31,5 @@ from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evalua
 from .objects import (EULER_MODES, basis_matrix, euler_matrices, exists, is_linked,
                       make_active, object_named, rotates_in_euler, rotation_euler,
                       select_only, select_pose_bone, world_matrix)
-from .scene import (changed_objects, kept_frame, lock_interface_for_render, mesh_objects,
-                    set_frame, set_frame_range)
+from .scene import (call_later, changed_objects, is_rendering, kept_frame,
+                    lock_interface_for_render, mesh_objects, set_frame, set_frame_range)

@@ -1,4 +1,4 @@
-"""The scene: frames, render locking, and which objects a depsgraph update changed."""
+"""The scene: frames, render locking, timers, and which objects a depsgraph update changed."""
 
 import contextlib
 
@@ -42,3 +42,16 @@ def changed_objects(depsgraph):
 def mesh_objects(scene):
     """The scene's mesh objects."""
     return [o for o in scene.objects if o.type == "MESH"]
+
+
+def is_rendering():
+    """True while a render job runs (frames are then evaluated for the picture)."""
+    return bool(bpy.app.is_job_running("RENDER"))
+
+
+def call_later(callback, seconds):
+    """Run ``callback()`` once after ``seconds`` on Blender's main thread (a timer); calling
+    it again before then moves the time on instead of adding a second call."""
+    if bpy.app.timers.is_registered(callback):
+        bpy.app.timers.unregister(callback)
+    bpy.app.timers.register(callback, first_interval=seconds)

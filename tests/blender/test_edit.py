@@ -53,7 +53,10 @@ def test_live_control_move_matches_the_core_and_lands_handles(blender):
     assert out["ret"] == ["FINISHED"], out["msg"]
     live, core, rest = (np.array(out[k]) for k in ("live", "core", "rest"))
     scale = bbox(rest)
+    # ARAP mode, live quality: the bound number of iterations, which is not yet converged.
     np.testing.assert_allclose(live, core, atol=F32_TOL * scale)
+    assert np.abs(live - np.array(out["final"])).max() > 100 * F32_TOL * scale
+    assert out["quality"].startswith("live, 4 iteration")
     T = np.array(out["T"])
     top, anchor = out["top"], out["anchor"]
     np.testing.assert_allclose(live[top], rest[top] @ T[:3, :3].T + T[:3, 3],
@@ -82,11 +85,11 @@ def test_bake_point_cache_and_cli_play_without_the_extension(blender, tmp_path):
     assert out["rc"] == 0 and out["bad"] == 1
     assert out["mods"] == ["MESH_CACHE"]
     for f in ("1", "5", "9"):
-        np.testing.assert_allclose(out["played"][f], out["live"][f], atol=1e-5)
-    # Played and live agree on a top turned by 135 deg (frame 5) and 270 deg (frame 9): its
-    # corners, 0.28 from the axis, moved by 0.48.
+        np.testing.assert_allclose(out["played"][f], out["final"][f], atol=1e-5)
+    # Played and final quality agree on a top turned by 135 deg (frame 5) and 270 deg
+    # (frame 9): its corners, 0.28 from the axis, moved by 0.48.
     for f in ("5", "9"):
-        assert_moved(out["live"][f], out["rest"], 0.2)
+        assert_moved(out["final"][f], out["rest"], 0.2)
 
 
 def test_refusals_and_warnings(blender):
@@ -126,3 +129,21 @@ def test_default_cache_files_are_per_object(blender, tmp_path):
         # A quarter turn of the top bends each bar (by 1.23 at most).
         assert_moved(out["live"][name], out["rest"][name], 0.5)
     assert out["keys"] == [True, True]  # the Basis the edit had to add is gone again
+
+
+def test_arap_bake_and_apply_use_final_quality(blender, tmp_path):
+    out = blender.run("edit.arap_bake_and_apply_use_final_quality",
+                      path=str(tmp_path / "arap.blend"))
+    assert out["ret"] == ["FINISHED"], out["msg"]
+    assert out["bake"][0] == ["FINISHED"], out["bake"][1]
+    assert out["apply"][0] == ["FINISHED"], out["apply"][1]
+    rest = np.array(out["rest"])
+    scale = bbox(rest)
+    live, final = np.array(out["live"]), np.array(out["final"])
+    np.testing.assert_allclose(live, np.array(out["live_core"]), atol=F32_TOL * scale)
+    assert out["live_quality"].startswith("live")
+    # The pulled top (1.5 sideways, 0.5 down) moves the converged result visibly away from
+    # the live one, so the two comparisons below tell the qualities apart.
+    assert np.abs(live - final).max() > 100 * F32_TOL * scale
+    np.testing.assert_allclose(np.array(out["baked"]), final, atol=F32_TOL * scale)
+    np.testing.assert_allclose(np.array(out["applied"]), final, atol=F32_TOL * scale)

@@ -17,7 +17,7 @@ def test_list_buttons_unbind_and_apply(blender):
     assert out["morph_unbind_poll"] is False
     assert out["edit_bind"] is True and out["edit_apply"] is True
     assert out["edit_keys"] == ["Basis", "LogExp Edit Applied"]
-    assert out["applied_matches_live"] < F32_TOL
+    assert out["applied_matches_final"] < F32_TOL
     # The tip turned 60 deg about its control: the applied shape is not the rest shape (it
     # moved by 0.25).
     assert out["applied_moved"] > 0.1

@@ -43,10 +43,11 @@ def control(name="Ctrl", location=(0.0, 0.0, 4.0)):
     return add_empty(name, location)
 
 
-def setup_edit(obj, handles, anchor="Anchor", blend="LOGEXP"):
+def setup_edit(obj, handles, anchor="Anchor", blend="LOGEXP", mode="ARAP"):
     s = obj.logexp_edit
     s.anchor_group = anchor
     s.blend = blend
+    s.mode = mode
     for group, ctrl in handles:
         item = s.handles.add()
         item.vertex_group, item.control = group, ctrl
@@ -70,7 +71,9 @@ def twist_to_a_full_turn():
         ctrl = control()
         scene.key_rotation_z(ctrl, ((1, 0.0), (13, 360.0)))
         scene.make_linear(ctrl)  # frame 7 is then exactly half a turn
-        ret, msg = setup_edit(obj, [("Top", ctrl)], blend=blend)
+        # The blend matters in the harmonic mode (ARAP mode starts from the log-exp field).
+        ret, msg = setup_edit(obj, [("Top", ctrl)], blend=blend,
+                              mode="ARAP" if blend == "LOGEXP" else "HARMONIC")
         # Out of order, as a render farm may ask.
         out[blend] = {"ret": ret, "msg": msg, "frames": scene.positions_at(obj, (13, 7, 1, 4, 10)),
                       "rest": X}
@@ -87,9 +90,47 @@ def live_control_move_matches_core():
     C_bind[:3, 3] = (0, 0, 4.0)
     T = np.array(ctrl.matrix_world) @ np.linalg.inv(C_bind)
     faces = addon.bridge.triangles(obj.data)
-    core = addon.poisson.bind(X, faces, groups["Anchor"], [groups["Top"]]).evaluate(T[None])
-    return {"ret": ret, "msg": msg, "live": live, "core": core, "T": T,
-            "top": groups["Top"], "anchor": groups["Anchor"], "rest": X}
+    plan = addon.poisson.bind(X, faces, groups["Anchor"], [groups["Top"]])
+    # A viewport update is live quality: the bound number of ARAP iterations.
+    core = plan.evaluate(T[None], iterations=obj.logexp_edit.live_iterations)
+    final = plan.evaluate(T[None])
+    return {"ret": ret, "msg": msg, "live": live, "core": core, "final": final, "T": T,
+            "top": groups["Top"], "anchor": groups["Anchor"], "rest": X,
+            "quality": addon.edit_live.runtime.quality(obj)}
+
+
+def arap_bake_and_apply_use_final_quality(path):
+    """A keyed control baked to a point cache and an edit applied as a shape key: both at
+    final quality, like the core's converged solve; the live frame before was live quality."""
+    obj, X, groups, ctrl, ret, msg = bar_with_control()
+    ctrl.keyframe_insert("location", frame=1)
+    ctrl.location = (1.5, 0.0, 3.5)
+    ctrl.keyframe_insert("location", frame=3)
+    scene.save(path)
+    bpy.context.scene.frame_set(3)
+    live = evaluated(obj)
+    live_quality = addon.edit_live.runtime.quality(obj)
+    T = np.array(ctrl.matrix_world) @ np.linalg.inv(np.array(Matrix.Translation((0, 0, 4.0))))
+    faces = addon.bridge.triangles(obj.data)
+    plan = addon.poisson.bind(X, faces, groups["Anchor"], [groups["Top"]])
+    final = plan.evaluate(T[None])
+    live_core = plan.evaluate(T[None], iterations=obj.logexp_edit.live_iterations)
+    s = obj.logexp_edit
+    s.frame_start, s.frame_end = 1, 3
+    ret_bake, msg_bake = run_op(bpy.ops.logexp.edit_bake)
+    bpy.context.scene.frame_set(3)
+    baked = evaluated(obj)
+
+    # The file saved while bound: Apply at frame 3 there.
+    bpy.ops.wm.open_mainfile(filepath=path)
+    obj = bpy.data.objects["Bar"]
+    scene.select_only(obj)
+    bpy.context.scene.frame_set(3)
+    ret_apply, msg_apply = run_op(bpy.ops.logexp.edit_apply)
+    applied = addon.bridge.shape_key_positions(obj.data.shape_keys.key_blocks[-1])
+    return {"ret": ret, "msg": msg, "live": live, "live_core": live_core, "final": final,
+            "baked": baked, "applied": applied, "bake": (ret_bake, msg_bake),
+            "apply": (ret_apply, msg_apply), "live_quality": live_quality, "rest": X}
 
 
 def gimbal_lock_and_two_handles():
@@ -143,9 +184,13 @@ def bake_and_cli_play_without_the_extension(src, out):
     obj = bpy.data.objects["Bar"]
     bpy.context.scene.frame_set(1)
     setup_edit(obj, [("Top", bpy.data.objects["Ctrl"])])
-    live = scene.positions_at(obj, (1, 5, 9))
+    # A bake is final quality: what Apply would keep at each frame.
+    final = {}
+    for f in (1, 5, 9):
+        bpy.context.scene.frame_set(f)
+        final[str(f)] = addon.edit_live.runtime.evaluate(obj)
     bad = addon.cli.main(args + ["--handle", "Top:Nope"])
-    return {"rc": rc, "bad": bad, "mods": mods, "played": played, "live": live, "rest": X}
+    return {"rc": rc, "bad": bad, "mods": mods, "played": played, "final": final, "rest": X}
 
 
 def refusals_and_warnings():
@@ -214,7 +259,8 @@ def default_cache_files_per_object(path):
         bars.append(obj)
         rest[obj.name] = X
     scene.save(path)
-    live = {obj.name: scene.positions_at(obj, (3,))[3] for obj in bars}
+    bpy.context.scene.frame_set(3)
+    live = {obj.name: addon.edit_live.runtime.evaluate(obj) for obj in bars}  # final quality
     for obj in bars:
         s = obj.logexp_edit
         s.frame_start, s.frame_end = 1, 3

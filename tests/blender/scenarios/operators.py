@@ -57,7 +57,9 @@ def morph_unbind(obj, out):
 
 
 def edit_apply_and_unbind(out):
-    """Edit: Apply keeps the live result as a shape key; Unbind restores the rest shape."""
+    """Edit: Apply keeps the result at final quality (in ARAP mode, the converged solve the
+    viewport shows once the control is still) as a shape key; Unbind restores the rest
+    shape."""
     bar = make_grid_object("Bar", 12, 3)
     X = addon.bridge.vertex_positions(bar.data)
     scene.add_group(bar, "Anchor", np.flatnonzero(X[:, 0] < X[:, 0].min() + 1e-6))
@@ -71,12 +73,12 @@ def edit_apply_and_unbind(out):
     out["edit_bind"] = ok(bpy.ops.logexp.edit_bind)
     ctrl.rotation_euler = (0.0, 0.0, math.radians(60))
     scene.refresh()
-    live = evaluated(bar)
+    final = addon.edit_live.runtime.evaluate(bar)
     out["edit_apply"] = ok(bpy.ops.logexp.edit_apply)
     out["edit_keys"] = shape_key_names(bar)
     applied = bar.data.shape_keys.key_blocks["LogExp Edit Applied"]
     applied_positions = addon.bridge.shape_key_positions(applied)
-    out["applied_matches_live"] = float(np.abs(applied_positions - live).max())
+    out["applied_matches_final"] = float(np.abs(applied_positions - final).max())
     out["applied_moved"] = float(np.abs(applied_positions - X).max())
     out["edit_bound_after_apply"] = bar.logexp_edit.bound
     out["edit_bind_again"] = ok(bpy.ops.logexp.edit_bind)
