@@ -35,6 +35,7 @@ def blender_part(folder):
     bpy.ops.wm.read_homefile(use_empty=True)
     B.import_extension()
     poisson = importlib.import_module(B.PACKAGE + ".core.poisson")
+    mesh = importlib.import_module(B.PACKAGE + ".core.mesh")
     t0 = time.perf_counter()
     V, F, length, anchor, handle = bar_groups()
     groups = {"Anchor": anchor, "Handle": handle, "Anchor+Handle": np.union1d(anchor, handle)}
@@ -104,6 +105,7 @@ def blender_part(folder):
 
     empty = empties["edit"]  # ---- LogExp Edit, live through the depsgraph handler
     s = edit_obj.logexp_edit
+    s.mode = "HARMONIC"  # the figure's meaning since it was first measured; ARAP: bench.poisson
     s.anchor_group = "Anchor"
     item = s.handles.add()
     item.vertex_group, item.control = "Handle", empty
@@ -113,7 +115,7 @@ def blender_part(folder):
     bpy.context.view_layer.update()
     stats["edit_blender_bind_s_100k"] = P.stats([time.perf_counter() - t0])
     times = sweep(empty, edit_obj)
-    expected = poisson.bind(rest, F, anchor, [handle]).evaluate(
+    expected = poisson.bind(rest, F, anchor, [handle], mode="harmonic").evaluate(
         bend_map(length, angles[-1])[None])
     notes["edit_readback_error"] = float(np.abs(buf.reshape(-1, 3) - expected).max())
     if not notes["edit_readback_error"] < 1e-4 * length:
@@ -123,7 +125,7 @@ def blender_part(folder):
     edit_bend = pose(empty, edit_obj, BEND_DEG)
 
     for key, X in (("edit", edit_bend), ("laplacian_deform", lap_bend)):
-        stretch = poisson.face_distortion(rest, F, X).stretch
+        stretch = mesh.face_distortion(rest, X, F).stretch
         finite = stretch[np.isfinite(stretch)]
         notes[f"{key}_flipped_faces"] = int(stretch.size - finite.size)
         stats[f"{key}_stretch_p95"] = P.single(np.percentile(finite, 95))

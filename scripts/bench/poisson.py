@@ -2,8 +2,11 @@
 first 2 % along x and moved by its last 2 %, with libigl's ARAP on the same fixed vertices.
 
 - ``edit_bind_s_100k``: ``poisson.bind`` (weights and factorisation), median of 7;
-- ``edit_update_ms_100k``: one ``plan.evaluate`` for a new handle transform (a bend of 10..90
-  deg, each seen once), median of 28; also with a non-uniform scale and with SuperLU;
+- ``edit_update_ms_100k``: one ``plan.evaluate`` in the harmonic mode for a new handle
+  transform (a bend of 10..90 deg, each seen once), median of 28; also with a non-uniform
+  scale and with SuperLU;
+- ``edit_arap_live_ms_100k`` / ``edit_arap_final_ms_100k``: the ARAP mode (the default) at
+  live quality (its default iterations) and at final quality (converged), with its stretch;
 - ``igl_arap_solve_ms_100k``: ``igl.arap_solve`` with 10 iterations, median of 7;
 - the order-2 bind and the 99th percentile of the per-face stretch of both after a 90 deg bend.
 """
@@ -38,18 +41,20 @@ def _timed(func, count):
 def run():
     import igl
 
-    from core import poisson
+    from core import mesh, poisson
 
     V, F, length, anchor, handle = bar_groups()
-    bind_times, plan = P.seconds(lambda: poisson.bind(V, F, anchor, [handle]), REPEATS)
-    bind2_times, _ = P.seconds(lambda: poisson.bind(V, F, anchor, [handle], order=2), 2)
+    bind_times, plan = P.seconds(
+        lambda: poisson.bind(V, F, anchor, [handle], mode="harmonic"), REPEATS)
+    bind2_times, _ = P.seconds(
+        lambda: poisson.bind(V, F, anchor, [handle], order=2, mode="harmonic"), 2)
     angles = np.linspace(10.0, 90.0, 4 * REPEATS)
     stretchy = np.diag([1.4, 0.8, 1.1, 1.0])
     plan.evaluate(bend_map(length, 45.0)[None])  # first call: allocations, caches
     update = _timed(lambda i: plan.evaluate(bend_map(length, angles[i])[None]), len(angles))
     stretched = _timed(lambda i: plan.evaluate((bend_map(length, angles[i]) @ stretchy)[None]),
                        len(angles))
-    fallback = poisson.bind(V, F, anchor, [handle], backend="superlu")
+    fallback = poisson.bind(V, F, anchor, [handle], backend="superlu", mode="harmonic")
     fallback.evaluate(bend_map(length, 45.0)[None])
     superlu = _timed(lambda i: fallback.evaluate(bend_map(length, angles[i])[None]),
                      len(angles))
@@ -57,6 +62,15 @@ def run():
 
     M = bend_map(length, 90.0)
     ours = plan.distortion(plan.evaluate(M[None])).stretch
+    arap_plan = poisson.bind(V, F, anchor, [handle])
+    live = arap_plan.live_iterations
+    arap_plan.evaluate(bend_map(length, 45.0)[None], iterations=live)
+    arap_live = _timed(lambda i: arap_plan.evaluate(bend_map(length, angles[i])[None],
+                                                    iterations=live), REPEATS)
+    t0 = time.perf_counter()
+    arap_final_X = arap_plan.evaluate(M[None], iterations=None)
+    arap_final = time.perf_counter() - t0
+    ours_arap = arap_plan.distortion(arap_final_X).stretch
     data = igl.ARAPData()
     data.max_iter = 10
     t0 = time.perf_counter()
@@ -65,7 +79,7 @@ def run():
     bc = np.concatenate([V[anchor], V[handle] @ M[:3, :3].T + M[:3, 3]])
     arap_out = []
     arap = _timed(lambda i: arap_out.append(igl.arap_solve(bc, data, V)), REPEATS)
-    theirs = poisson.face_distortion(V, F, arap_out[-1]).stretch
+    theirs = mesh.face_distortion(V, arap_out[-1], F).stretch
 
     def line(times, unit=1e3, digits=1):
         return f"{np.median(times) * unit:.{digits}f} (fastest {times.min() * unit:.{digits}f})"
@@ -81,6 +95,8 @@ def run():
             ("update, SuperLU backend, ms", line(superlu)),
             ("igl ARAP precompute, s", f"{arap_pre:.3f}"),
             ("igl ARAP solve, 10 it., ms", line(arap, digits=0)),
+            ("ARAP mode live / final, ms", f"{line(arap_live, digits=0)} / "
+                                           f"{arap_final * 1e3:.0f}"),
             ("|log S| 90 deg bend, p99/max", (f"ours {np.nanpercentile(ours, 99):.3f}/"
                                               f"{np.nanmax(ours):.3f}, ARAP "
                                               f"{np.nanpercentile(theirs, 99):.3f}/"
@@ -95,4 +111,7 @@ def run():
         "edit_bind_order2_s_100k": float(np.median(bind2_times)),
         "edit_stretch_p99_100k": float(np.nanpercentile(ours, 99)),
         "igl_arap_stretch_p99_100k": float(np.nanpercentile(theirs, 99)),
+        "edit_arap_live_ms_100k": float(np.median(arap_live) * 1e3),
+        "edit_arap_final_ms_100k": float(arap_final * 1e3),
+        "edit_arap_stretch_p99_100k": float(np.nanpercentile(ours_arap, 99)),
     }

@@ -117,7 +117,7 @@ def _summary(values):
 
 
 def measure(core, rest, F, X):
-    d = core.poisson.face_distortion(rest, F, X)
+    d = core.mesh.face_distortion(rest, X, F)
     return {
         "stretch_logS": _summary(d.stretch),
         "stretch_traceless": _summary(traceless(d)),
@@ -128,7 +128,7 @@ def measure(core, rest, F, X):
 
 
 def region_measure(core, rest, F, X, masks):
-    d = core.poisson.face_distortion(rest, F, X)
+    d = core.mesh.face_distortion(rest, X, F)
     t = traceless(d)
     return {name: {"stretch_logS": _summary(d.stretch[m]),
                    "stretch_traceless": _summary(t[m])} for name, m in masks.items()}
@@ -388,7 +388,7 @@ def run(out_dir, core, pictures, check=True):
                           "deg each)",
                   "stretch": f"x * {STRETCH:g}, z / {STRETCH:g}",
                   "twist": f"{TWIST_DEG:g} deg about x (ends -/+ {TWIST_DEG / 2:g} deg)"},
-        "measure": "core.poisson.face_distortion(rest, triangles, positions at frame 25): "
+        "measure": "core.mesh.face_distortion(rest, positions at frame 25): "
                    "stretch_logS = |log S|_F per face; stretch_traceless = |log S - tr(log S) "
                    "/ 3 I|_F (the part the log-exp stretch strength scales)",
         "cells": cell_fig,

@@ -54,9 +54,9 @@ def _section_turns(X, rings):
     return np.degrees(angle - angle[0])
 
 
-def measure(poisson, rest, tris, rings, X):
+def measure(core_mesh, rest, tris, rings, X):
     """Stretch, face rotations and cross-sections of positions ``X`` (local space)."""
-    d = poisson.face_distortion(rest, tris, X)
+    d = core_mesh.face_distortion(rest, X, tris)
     finite = np.isfinite(d.stretch)
     stretch = d.stretch[finite]
     turns = _section_turns(X, rings)
@@ -250,10 +250,10 @@ def run(out_dir, core, pictures, check=True):
     for case, row_label, spec in CASES:
         cases_fig[case] = {"control": spec, "label": row_label}
         for method, *_ in METHODS:
-            fig = measure(poisson, rest, tris, rings, live[(case, method)][-1])
+            fig = measure(core.mesh, rest, tris, rings, live[(case, method)][-1])
             fig["bind_s"] = round(t_bind[(case, method)], 3)
             cases_fig[case][method] = fig
-    repeat_fig = _laplacian_repeats(scene, anim, controls, material, bar, poisson, rest, tris)
+    repeat_fig = _laplacian_repeats(scene, anim, controls, material, bar, core.mesh, rest, tris)
 
     # Bake the LogExp bars to point caches beside the saved .blend (relative paths).
     blend = os.path.join(out_dir, BLEND_NAME)
@@ -278,7 +278,7 @@ def run(out_dir, core, pictures, check=True):
     out = {
         "mesh": {"vertices": len(bar[0]), "quads": len(bar[1]), "triangles": len(tris),
                  "size": [LENGTH, WIDTH, WIDTH], "anchor": "x = 0", "handle": f"x = {LENGTH:g}"},
-        "stretch": "per-face |log S| of core.poisson.face_distortion(rest, triangles, "
+        "stretch": "per-face |log S| of core.mesh.face_distortion(rest, "
                    "positions) at frame 25, local space",
         "physical_floor": {
             "bend90": "a bent bar's sides stretch by about +-(width / 2) / radius = "
@@ -318,7 +318,7 @@ def run(out_dir, core, pictures, check=True):
     return [path, blend] + caches + [fig_path]
 
 
-def _laplacian_repeats(scene, anim, controls, material, bar, poisson, rest, tris,
+def _laplacian_repeats(scene, anim, controls, material, bar, core_mesh, rest, tris,
                        repeats=(1, 2, 5, 10)):
     """Laplacian Deform on the bend and the 180 deg twist with more Repeat iterations
     (objects made, measured at frame 25 and removed; not in the picture)."""
@@ -330,7 +330,7 @@ def _laplacian_repeats(scene, anim, controls, material, bar, poisson, rest, tris
             ctrl = _control("repeat probe empty", controls, (LENGTH, 40.0, 0.0), spec)
             _bind(scene, obj, ctrl, "laplacian", repeat)
             scene.frame_set(S.FRAME_END)
-            fig = measure(poisson, rest, tris, bar[2], B.evaluated(obj))
+            fig = measure(core_mesh, rest, tris, bar[2], B.evaluated(obj))
             keys = ("stretch_median", "stretch_p95", "section_area_min_ratio",
                     "face_rotation_mid_deg" if case == "bend90" else "section_turn_mid_deg")
             out[str(repeat)][case] = {k: fig[k] for k in keys}
