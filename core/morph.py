@@ -102,16 +102,40 @@ def _least_turns(labels, count, areas, angle, turns):
     return (best + extra)[labels].astype(np.float64)
 
 
+# Measured depths of the minimum spanning tree over real meshes: 461-2514 levels for 14k-85k
+# faces (at most 8.7 sqrt(m)).
+_TREE_DEPTH_BUDGET = 10.0
+
+
+def _angle_axis(vectors):
+    """Angles (m,) and unit axes (m, 3) of rotation vectors; zero vectors get axis z."""
+    angle = np.linalg.norm(vectors, axis=1)
+    axis = np.where((angle > 1e-12)[:, None], vectors / np.where(angle > 1e-12, angle, 1.0)[:, None],
+                    [0.0, 0.0, 1.0])
+    return angle, axis
+
+
+def _nearest_turn(faces, parent, angle, axis, tiny):
+    """``so3.nearest_branch`` of the faces' vectors ``angle * axis`` towards their parents',
+    in place and with no input checks: it runs once per level of a deep tree. A face with no
+    rotation takes its parent's axis, so a whole turn passes through it."""
+    if tiny[faces].any():
+        axis[faces] = np.where(tiny[faces, None], axis[parent], axis[faces])
+    along = np.einsum("fd,fd->f", axis[faces], axis[parent]) * angle[parent]
+    angle[faces] += TWO_PI * np.round((along - angle[faces]) / TWO_PI)
+
+
 def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
     """Face rotations on branches consistent over the face graph, as turns about axes and a
     remainder: ``R_f = R_{a_f}(phi_f) exp(hat psi_f)``.
 
     Both liftings below walk one minimum spanning tree of the rotation jumps (each face takes
     the branch nearest to its parent's, the most similar neighbours first, so the pairs left
-    out of the tree, where a branch cut can fall, are the least similar ones). Faces marked
-    unreliable (``reliable`` False: slivers and near-degenerate faces, whose rotation is
-    ill-defined) cost an extra pi to cross, so a turn is carried through them only where no
-    well-shaped path exists; they become leaves that follow their neighbours.
+    out of the tree, where a branch cut can fall, are the least similar ones, as in
+    quality-guided phase unwrapping). Faces marked unreliable (``reliable`` False: slivers and
+    near-degenerate faces, whose rotation is ill-defined) cost an extra pi to cross, so a turn
+    is carried through them only where no well-shaped path exists; they become leaves that
+    follow their neighbours.
 
     * Twist lifting (Baxter et al.'s angle unwrapping about the component's dominant axis
       ``a``): ``phi_f`` the face's turn about ``a`` (the swing-twist split), ``psi_f`` the
@@ -149,6 +173,13 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
     # Rooted at each component's least rotated face: the natural reference.
     count, labels, pred, levels = facegraph.spanning_forest(m, adjacency, cost=cost,
                                                             root_key=theta, tree="minimum")
+    if len(levels) > _TREE_DEPTH_BUDGET * np.sqrt(m):
+        # A regular mesh whose jumps are all alike (the 200k-face benchmark tube: 22,867
+        # levels) makes the minimum spanning tree a snake, and the walk below one step per
+        # level. Shortest paths of the jumps' eighth powers prefer many small jumps to one
+        # large one just as much, with a shortest-path tree's depth (936 levels there).
+        count, labels, pred, levels = facegraph.spanning_forest(m, adjacency, cost=cost ** 8,
+                                                                root_key=theta)
     unit = omega / np.where(theta > 1e-12, theta, 1.0)[:, None]
 
     # Twist lifting.
@@ -157,13 +188,18 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
     q = quaternion.from_matrix(R)
     phi = 2.0 * np.arctan2(np.sum(q[:, 1:] * axes, axis=1), q[:, 0])
     psi = so3.log_trusted(np.swapaxes(so3.exp(phi[:, None] * axes), -1, -2) @ R)
-    # Vector lifting.
-    lifted = omega.copy()
-    for faces in levels[1:]:
+    # Vector lifting (both vector fields as an axis and an angle that gains whole turns).
+    psi_angle, psi_axis = _angle_axis(psi)
+    angle, lifted_axes = theta.copy(), unit.copy()
+    tiny = theta <= 1e-12
+    psi_tiny = psi_angle <= 1e-12
+    for faces in levels[1:]:  # a long chain: a minimum spanning tree can be 20,000 deep
         parent = pred[faces]
         phi[faces] += TWO_PI * np.round((phi[parent] - phi[faces]) / TWO_PI)
-        psi[faces] = so3.nearest_branch(psi[faces], psi[parent])
-        lifted[faces] = so3.nearest_branch(lifted[faces], lifted[parent])
+        _nearest_turn(faces, parent, psi_angle, psi_axis, psi_tiny)
+        _nearest_turn(faces, parent, angle, lifted_axes, tiny)
+    psi = psi_angle[:, None] * psi_axis
+    lifted = angle[:, None] * lifted_axes
     # Orient each axis so its component turns positively about it: extra turns then add to
     # the turn the shapes show.
     heading = np.bincount(labels, weights=areas * phi, minlength=count)
