@@ -2,7 +2,8 @@
 #
 #   make test        pytest tests (core + Blender 5.3 / Python 3.13, venv .venv)
 #   make test-lts    the same against Blender 4.5 LTS / Python 3.11 (venv .venv-lts)
-#   make extension   dist/<id>-<version>.zip, built and validated by Blender's own tool
+#   make extension   dist/<id>-<version>-<platform>.zip for six platforms, built and validated
+#                    by Blender's own tool
 #   make demo        python -m scripts.demo (writes into out/demo)
 #   make bench       python -m scripts.bench (writes .bench/results.json and run.json)
 #   make validate    python -m scripts.validate $(DATA): the morph on every pose pair of the
@@ -55,8 +56,9 @@ $(VENV_LTS)/.stamp: $(REQ_LTS)
 venv: $(VENV)/.stamp
 venv-lts: $(VENV_LTS)/.stamp
 
-# Always rebuilt (about a second once ./wheels/ is filled), so the zip never lags the sources.
-# One zip serves both Blender versions: it carries the cp311 and the cp313 wheels.
+# Always rebuilt (6 s for the six zips once ./wheels/ is filled), so no zip lags the sources.
+# One zip per platform (windows-x64, ..., see blender_manifest.toml); each serves both Blender
+# versions: it carries the cp311 and the cp313 wheels of its platform.
 extension: $(VENV)/.stamp
 	$(VENV)/bin/python tools/build_extension.py
 

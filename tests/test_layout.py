@@ -113,7 +113,8 @@ def test_manifest_fields(manifest):
     assert manifest["type"] == "add-on"
     assert manifest["license"] == ["SPDX:GPL-3.0-or-later"]
     assert manifest["blender_version_min"] == "4.5.0"
-    assert manifest["platforms"] == ["linux-x64"]
+    assert manifest["website"].startswith("https://")
+    assert manifest["copyright"] and all(c[:4].isdigit() for c in manifest["copyright"])
     tagline = manifest["tagline"]
     assert len(tagline) <= 64 and (tagline[-1].isalnum() or tagline[-1] in ")]}")
     version = manifest["version"].split(".")
@@ -141,12 +142,7 @@ def test_manifest_wheels(manifest):
     if os.path.isdir(os.path.join(ROOT, "wheels")):
         missing = [w for w in wheels if not os.path.isfile(os.path.join(ROOT, w))]
         assert not missing, "listed but not in ./wheels/: {}".format(missing)
-    # Each supported Python (4.5 LTS: 3.11, 5.1+: 3.13) gets scipy, libigl and cholespy.
-    for py, accepted in (("3.11", {"cp311-cp311"}), ("3.13", {"cp313-cp313", "cp312-abi3"})):
-        for dist in ("scipy", "libigl", "cholespy"):
-            assert any(os.path.basename(w).startswith(dist + "-")
-                       and "-".join(os.path.basename(w).split("-")[-3:-1]) in accepted
-                       for w in wheels), "no {} wheel for Python {}".format(dist, py)
+    # What each platform gets for each Python: tests/test_package.py.
 
 
 def test_manifest_build_excludes(manifest):

@@ -1,4 +1,5 @@
-"""Build dist/<id>-<version>.zip with the validator and builder that ship inside the bpy wheel.
+"""Build one zip per platform, dist/<id>-<version>-<platform>.zip, with the validator and builder
+that ship inside the bpy wheel.
 
 Run with the Python of a venv that has `bpy` installed (bpy itself is not imported, only located):
 
@@ -8,8 +9,11 @@ Steps:
 1. Read blender_manifest.toml; download each wheel it lists into ./wheels/ unless already there.
    The pip arguments (platform, Python version, ABI) are derived from the wheel filename, so the
    download works from any interpreter and the manifest stays the only list of wheels.
-2. `blender_ext.py build --source-dir . --output-dir dist --valid-tags <tags.py>`.
-3. `blender_ext.py validate --valid-tags <tags.py> <zip>` on the result.
+2. `blender_ext.py build --split-platforms --source-dir . --output-dir dist --valid-tags <tags.py>`:
+   one zip per entry of the manifest's `platforms`, e.g. `logexp_deform-0.1.0-windows_x64.zip`,
+   each with only the wheels whose platform tag matches (the builder filters them).
+3. `blender_ext.py validate --valid-tags <tags.py> <zip>` on each of them, and a check that no
+   zip carries a numpy wheel and every zip carries a scipy wheel.
 """
 
 from __future__ import annotations
@@ -98,6 +102,11 @@ def download_wheels(wheels: list[str]) -> None:
             fail("pip did not produce {} (wheels/ holds: {})".format(name, ", ".join(got)))
 
 
+def zip_name(manifest: dict, platform: str) -> str:
+    """The builder's name for a platform's zip: `<id>-<version>-<platform, _ for ->.zip`."""
+    return "{}-{}-{}.zip".format(manifest["id"], manifest["version"], platform.replace("-", "_"))
+
+
 def run_ext(blender_ext: str, *args: str) -> None:
     cmd = [sys.executable, blender_ext, *args]
     proc = subprocess.run(cmd, cwd=ROOT)
@@ -135,24 +144,28 @@ def main() -> None:
 
     out_dir = os.path.abspath(opts.output_dir)
     os.makedirs(out_dir, exist_ok=True)
-    zip_path = os.path.join(out_dir, "{}-{}.zip".format(manifest["id"], manifest["version"]))
-    if os.path.exists(zip_path):
-        os.remove(zip_path)
+    # Old zips (also the single all-platform zip of earlier builds) would pass for new ones.
+    for old in glob.glob(os.path.join(out_dir, "{}-*.zip".format(manifest["id"]))):
+        os.remove(old)
 
-    run_ext(blender_ext, "build", "--source-dir", ROOT, "--output-dir", out_dir,
-            "--valid-tags=" + tags)
-    if not os.path.isfile(zip_path):
-        fail("the builder did not write " + zip_path)
-    run_ext(blender_ext, "validate", "--valid-tags=" + tags, zip_path)
-
-    with zipfile.ZipFile(zip_path) as zf:
-        names = zf.namelist()
-    bundled = sorted(n for n in names if n.endswith(".whl"))
-    if any("numpy" in n.lower() for n in bundled):
-        fail("a numpy wheel ended up in the package")
-    print("built {} ({:.1f} MB, {} files, wheels: {}) in {:.1f} s".format(
-        os.path.relpath(zip_path, ROOT), os.path.getsize(zip_path) / 1e6, len(names),
-        ", ".join(os.path.basename(n) for n in bundled), time.monotonic() - t0))
+    run_ext(blender_ext, "build", "--split-platforms", "--source-dir", ROOT,
+            "--output-dir", out_dir, "--valid-tags=" + tags)
+    for platform in manifest["platforms"]:
+        zip_path = os.path.join(out_dir, zip_name(manifest, platform))
+        if not os.path.isfile(zip_path):
+            fail("the builder did not write " + zip_path)
+        run_ext(blender_ext, "validate", "--valid-tags=" + tags, zip_path)
+        with zipfile.ZipFile(zip_path) as zf:
+            names = zf.namelist()
+        bundled = sorted(os.path.basename(n) for n in names if n.endswith(".whl"))
+        if any("numpy" in n.lower() for n in bundled):
+            fail("a numpy wheel ended up in " + zip_path)
+        if not any(n.startswith("scipy-") for n in bundled):
+            fail("no scipy wheel in {}: the manifest lists none for {}".format(zip_path, platform))
+        print("built {} ({:.1f} MB, {} files, wheels: {})".format(
+            os.path.relpath(zip_path, ROOT), os.path.getsize(zip_path) / 1e6, len(names),
+            ", ".join(bundled)))
+    print("built {} zips in {:.1f} s".format(len(manifest["platforms"]), time.monotonic() - t0))
 
 
 if __name__ == "__main__":

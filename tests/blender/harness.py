@@ -58,9 +58,50 @@ def addon_module_name() -> str:
 ADDON_MODULE = addon_module_name()
 
 
-def zip_path() -> str:
+def this_platform() -> str:
+    """Blender's name for the platform the tests run on, e.g. "linux-x64", "macos-arm64"."""
+    import platform
+
+    system = {"darwin": "macos"}.get(platform.system().lower(), platform.system().lower())
+    machine = platform.machine().lower()
+    machine = {"x86_64": "x64", "amd64": "x64", "aarch64": "arm64"}.get(machine, machine)
+    return "{}-{}".format(system, machine)
+
+
+def wheel_platform(filename: str) -> str:
+    """The Blender platform a wheel is for, read from its filename's platform tag (an
+    independent reading of PEP 425 tags, not Blender's own): "linux-x64" for
+    ``manylinux_2_28_x86_64``, "windows-arm64" for ``win_arm64``, "macos-arm64" for
+    ``macosx_12_0_arm64``."""
+    tag = os.path.basename(filename)[: -len(".whl")].split("-")[-1].split(".")[0]
+    if tag.startswith(("manylinux", "musllinux", "linux")):
+        system = "linux"
+    elif tag.startswith("win"):
+        system = "windows"
+    elif tag.startswith("macosx"):
+        system = "macos"
+    else:
+        raise ValueError("wheel {}: unknown platform tag {!r}".format(filename, tag))
+    machine = {"x86_64": "x64", "amd64": "x64", "aarch64": "arm64", "arm64": "arm64"}
+    for suffix, name in machine.items():
+        if tag.endswith(suffix):
+            return "{}-{}".format(system, name)
+    raise ValueError("wheel {}: unknown machine in platform tag {!r}".format(filename, tag))
+
+
+def platform_wheels(platform: str = "") -> list[str]:
+    """The manifest's wheels for `platform` (default: this machine's)."""
+    platform = platform or this_platform()
+    return [w for w in manifest()["wheels"] if wheel_platform(w) == platform]
+
+
+def zip_path(platform: str = "") -> str:
+    """dist/<id>-<version>-<platform>.zip, the zip `make extension` builds for `platform`
+    (default: this machine's)."""
     data = manifest()
-    return os.path.join(REPO_ROOT, "dist", "{}-{}.zip".format(data["id"], data["version"]))
+    platform = platform or this_platform()
+    return os.path.join(REPO_ROOT, "dist", "{}-{}-{}.zip".format(
+        data["id"], data["version"], platform.replace("-", "_")))
 
 
 def package_sources() -> list[str]:

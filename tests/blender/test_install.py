@@ -23,7 +23,7 @@ def expected_wheels() -> dict[str, str]:
     """distribution -> version that Blender should install for the running Python."""
     here = sys.version_info[0] * 100 + sys.version_info[1]
     best: dict[str, tuple[int, str]] = {}
-    for wheel in harness.manifest()["wheels"]:
+    for wheel in harness.platform_wheels():
         dist, version, py_tag, abi_tag = wheel_tags(wheel)
         tag_version = int(py_tag[2:3]) * 100 + int(py_tag[3:])
         if abi_tag == "abi3" and tag_version <= here:
@@ -40,8 +40,9 @@ def expected_wheels() -> dict[str, str]:
 def test_zip_contents(extension_zip):
     with zipfile.ZipFile(extension_zip) as zf:
         names = set(zf.namelist())
-    wheels = {w.removeprefix("./") for w in harness.manifest()["wheels"]}
-    assert wheels <= names, "wheels missing from the zip: {}".format(sorted(wheels - names))
+    wheels = {w.removeprefix("./") for w in harness.platform_wheels()}
+    assert wheels == {n for n in names if n.endswith(".whl")}, (
+        "the zip's wheels differ from the manifest's for " + harness.this_platform())
     assert not [n for n in names if n.endswith(".whl") and "numpy" in n.lower()]
     assert {"blender_manifest.toml", "__init__.py"} <= names
     for folder in ("tests/", "tools/", "scripts/", "requirements/", "dist/", "out/"):
