@@ -2,6 +2,8 @@
 #
 #   make test        pytest tests (core + Blender 5.3 / Python 3.13, venv .venv)
 #   make test-lts    the same against Blender 4.5 LTS / Python 3.11 (venv .venv-lts)
+#   make test-fallbacks  the core and tool tests twice more, once with cholespy and once with
+#                    libigl made unimportable (LOGEXP_WITHOUT), as on platforms without them
 #   make extension   dist/<id>-<version>-<platform>.zip for six platforms, built and validated
 #                    by Blender's own tool
 #   make demo        python -m scripts.demo (writes into out/demo)
@@ -27,7 +29,7 @@ VENV_LTS := .venv-lts
 REQ := requirements/current.txt
 REQ_LTS := requirements/lts.txt
 
-.PHONY: help venv venv-lts extension extension-lts test test-lts demo bench validate clean distclean
+.PHONY: help venv venv-lts extension extension-lts test test-lts test-fallbacks demo bench validate clean distclean
 
 help:
 	@sed -n 's/^#   //p' Makefile
@@ -68,6 +70,12 @@ extension-lts: $(VENV_LTS)/.stamp
 
 test: extension
 	$(VENV)/bin/python -m pytest tests $(PYTEST_ARGS)
+
+# The install tests are left out: they check that the bundled cholespy and libigl import.
+FALLBACK_TESTS := tests/core tests/blender --ignore=tests/blender/test_install.py
+test-fallbacks: extension
+	LOGEXP_WITHOUT=cholespy $(VENV)/bin/python -m pytest $(FALLBACK_TESTS) $(PYTEST_ARGS)
+	LOGEXP_WITHOUT=libigl $(VENV)/bin/python -m pytest $(FALLBACK_TESTS) $(PYTEST_ARGS)
 
 test-lts: extension-lts
 	$(VENV_LTS)/bin/python -m pytest tests $(PYTEST_ARGS)

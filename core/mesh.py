@@ -1,7 +1,9 @@
 """Operators on triangle meshes: areas, normals, frames, per-face maps, components.
 
 Meshes are ``V (n, 3)`` float64 and ``F (m, 3)`` int64. Per-face arithmetic is vectorised
-over faces; the heavy linear algebra is libigl's (cotangent Laplacian, gradient).
+over faces. The cotangent Laplacian, gradient and Voronoi mass come from libigl when it is
+installed and from the numpy/scipy assembly here otherwise (no libigl wheel exists for Windows on
+ARM); tests/core/test_mesh_operators.py holds the two equal to 1e-10.
 """
 
 from typing import NamedTuple
@@ -124,18 +126,106 @@ def face_adjacency(F):
     return pairs[pairs[:, 0] != pairs[:, 1]]
 
 
-def cotangent_laplacian(V, F):
-    """Positive semi-definite cotangent Laplacian ``-igl.cotmatrix``, (n, n) CSC."""
-    import igl
+def libigl():
+    """The ``igl`` module, or None when libigl is not installed (the fallbacks then serve)."""
+    try:
+        import igl
+    except ImportError:
+        return None
+    return igl
 
-    return (-igl.cotmatrix(V, F)).tocsc()
+
+def cotangent_laplacian(V, F):
+    """Positive semi-definite cotangent Laplacian ``-igl.cotmatrix``, (n, n) CSC.
+
+    Entry (i, j) of an edge is ``-(cot a + cot b) / 2`` over the angles facing it; the diagonal
+    makes every row sum to zero."""
+    igl = libigl()
+    if igl is not None:
+        return (-igl.cotmatrix(V, F)).tocsc()
+    return _cotangent_laplacian(*check(V, F))
+
+
+def _cotangent_laplacian(V, F):
+    n = len(V)
+    p = [V[F[:, k]] for k in range(3)]
+    doubled = np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]), axis=1)
+    rows, cols, vals = [], [], []
+    for k in range(3):  # the corner k faces the edge (i, j)
+        i, j = (k + 1) % 3, (k + 2) % 3
+        a, b = p[i] - p[k], p[j] - p[k]
+        # cot = cos / sin = (a . b) / |a x b|, and |a x b| is twice the face's area
+        half_cot = 0.5 * np.einsum("ij,ij->i", a, b) / doubled
+        rows += [F[:, i], F[:, j], F[:, i], F[:, j]]
+        cols += [F[:, j], F[:, i], F[:, i], F[:, j]]
+        vals += [-half_cot, -half_cot, half_cot, half_cot]
+    return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(n, n))
 
 
 def gradient(V, F):
-    """Per-face gradient operator ``igl.grad``, (3m, n): rows all x, then all y, then all z."""
-    import igl
+    """Per-face gradient operator ``igl.grad``, (3m, n): rows all x, then all y, then all z.
 
-    return igl.grad(V, F).tocsr()
+    On a face the gradient of corner k's hat function is ``n x e_k / (2 area)`` with ``n`` the
+    unit normal and ``e_k`` the opposite edge, taken counter-clockwise."""
+    igl = libigl()
+    if igl is not None:
+        return igl.grad(V, F).tocsr()
+    return _gradient(*check(V, F))
+
+
+def _gradient(V, F):
+    n, m = len(V), len(F)
+    p = [V[F[:, k]] for k in range(3)]
+    normal = np.cross(p[1] - p[0], p[2] - p[0])  # length: twice the area
+    squared = np.einsum("ij,ij->i", normal, normal)[:, None]
+    rows, cols, vals = [], [], []
+    face = np.arange(m)
+    for k in range(3):
+        # (N x e) / |N|^2 = (n x e) / (2 area) with N = 2 area n
+        g = np.cross(normal, p[(k + 2) % 3] - p[(k + 1) % 3]) / squared
+        for axis in range(3):
+            rows.append(axis * m + face)
+            cols.append(F[:, k])
+            vals.append(g[:, axis])
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(3 * m, n))
+
+
+def voronoi_mass(V, F):
+    """Diagonal mixed-Voronoi mass matrix ``igl.massmatrix(V, F, MASSMATRIX_TYPE_VORONOI)``,
+    (n, n) CSC: each vertex gets the part of its faces closer to it than to their other
+    corners (Meyer et al. 2003); in a face with an obtuse angle, half the face's area goes to
+    the obtuse corner and a quarter to each other one."""
+    igl = libigl()
+    if igl is not None:
+        return sp.csc_matrix(igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI))
+    return _voronoi_mass(*check(V, F))
+
+
+def _voronoi_mass(V, F):
+    n = len(V)
+    p = [V[F[:, k]] for k in range(3)]
+    area = 0.5 * np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]), axis=1)
+    dots, squares = [], []
+    for k in range(3):
+        a, b = p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]
+        dots.append(np.einsum("ij,ij->i", a, b))  # > 0 where corner k is acute
+        opposite = p[(k + 2) % 3] - p[(k + 1) % 3]
+        squares.append(np.einsum("ij,ij->i", opposite, opposite))
+    # Circumcentric share of corner k: (|e_ki|^2 cot(j) + |e_kj|^2 cot(i)) / 8, where the edge
+    # from k to i faces corner j; cot(c) = dot_c / (2 area).
+    cot = [d / (2.0 * np.where(area > 0, area, 1.0)) for d in dots]
+    share = []
+    for k in range(3):
+        i, j = (k + 1) % 3, (k + 2) % 3
+        share.append((squares[j] * cot[j] + squares[i] * cot[i]) / 8.0)
+    share = np.stack(share, axis=1)
+    obtuse = np.stack(dots, axis=1) < 0
+    has_obtuse = obtuse.any(axis=1)
+    share[has_obtuse] = np.where(obtuse[has_obtuse], 0.5, 0.25) * area[has_obtuse, None]
+    mass = np.bincount(F.ravel(), weights=share.ravel(), minlength=n)
+    return sp.diags(mass).tocsc()
 
 
 def edge_band_excess(poses, V, F):

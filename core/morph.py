@@ -609,6 +609,11 @@ class MorphPlan:
         """Number of connected components that move as shapes (loose vertices excluded)."""
         return self._rebuild.components
 
+    @property
+    def solver_backend(self):
+        """The factorisation of the per-frame solve: "cholesky" (cholespy) or "superlu"."""
+        return self._rebuild.solver.backend
+
     def face_maps(self, t):
         """Per-face maps ``A_f(t)`` at time t, (m, 3, 3), in float64 straight from their
         definition (for inspection; ``evaluate`` uses the faster per-frame products)."""
@@ -712,6 +717,11 @@ class BlendPlan:
         self.warnings = []
         if self.excluded_faces:
             self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
+
+    @property
+    def solver_backend(self):
+        """The factorisation of the per-frame solve: "cholesky" (cholespy) or "superlu"."""
+        return self._rebuild.solver.backend
 
     def evaluate(self, weights):
         w = _checks.batch(weights, (len(self.keys),), "weights")

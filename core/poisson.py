@@ -24,7 +24,7 @@ uniform scales) are diagonal in one basis. Other combinations take the general p
 import numpy as np
 import scipy.sparse as sp
 
-from . import _checks, affine, gradient_field, kernels, mesh, polar, so3, solve
+from . import _checks, affine, gradient_field, harmonic, kernels, mesh, polar, so3, solve
 
 BLENDS = ("logexp", "linear")
 ORDERS = (1, 2)
@@ -176,16 +176,14 @@ class PoissonPlan:
 
     def _harmonic_weights(self, field, kept, boundary, at_rest):
         """(n, h) weights: 1 on the handle's vertices, 0 on the other fixed ones, k-harmonic
-        elsewhere (igl.harmonic, with zero-area faces left out and held islands at 0)."""
+        elsewhere (harmonic.harmonic, with zero-area faces left out and held islands at 0)."""
         n, h = field.n, boundary.shape[1]
         fixed = self._solver.fixed
         if self.order == 1:
             # The energy matrix is the cotangent Laplacian: the position system, already factored.
             return self._solver.solve(np.zeros((n, h)), boundary)
-        import igl
-
         # Biharmonic (minimise w^T L M^-1 L w, Voronoi mass): libigl's LDLT factors this denser
-        # matrix 2.5x faster than SuperLU here. igl.harmonic needs a constraint in every part
+        # matrix 2.5x faster than SuperLU here. harmonic needs a constraint in every part
         # and no face without area, so it gets the constrained parts of the kept faces only.
         weights = np.zeros((n, h))
         weights[fixed] = boundary
@@ -195,8 +193,8 @@ class PoissonPlan:
             local = np.full(n, -1, dtype=np.int64)
             local[used] = np.arange(len(used))
             inside = local[fixed] >= 0
-            weights[used] = igl.harmonic(self.rest[used], local[faces], local[fixed[inside]],
-                                         boundary[inside], 2)
+            weights[used] = harmonic.harmonic(self.rest[used], local[faces],
+                                              local[fixed[inside]], boundary[inside], 2)
             weights[fixed] = boundary
         return weights
 
@@ -221,6 +219,8 @@ class PoissonPlan:
     def backend(self):
         """The factorisation used for the per-frame solve (``DirichletSolver.backend``)."""
         return self._solver.backend
+
+    solver_backend = backend  # the name every tool's plan answers to
 
     @property
     def face_weights(self):

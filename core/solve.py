@@ -7,7 +7,8 @@ back-substitution for all right-hand-side columns together.
 Measured here on a 100k-vertex grid, three columns: cholespy's supernodal Cholesky (CHOLMOD)
 8 ms; SuperLU with the ``MMD_AT_PLUS_A`` ordering in symmetric mode 28 ms; libigl's
 ``min_quad_with_fixed`` 43 ms; qdldl 90 ms. Cholesky is used when cholespy is installed (the
-extension bundles it), SuperLU otherwise.
+extension bundles it where PyPI has a wheel), SuperLU otherwise (linux-arm64, windows-arm64:
+same results, slower frames); ``backend`` tells which, and Bind reports it.
 """
 
 import numpy as np
@@ -142,7 +143,8 @@ class _Cholesky:
     def __init__(self, A):
         cholespy = _cholespy()
         if cholespy is None:
-            raise ValueError("backend 'cholesky' needs the cholespy package")
+            raise ValueError("backend 'cholesky' needs the cholespy package, which is not "
+                             "installed here: use backend 'auto' or 'superlu'")
         coo = sp.coo_matrix(A)
         try:
             self._solver = cholespy.CholeskySolverD(

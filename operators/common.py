@@ -59,6 +59,18 @@ class OnBoundMesh(Undoable):
         return obj is not None
 
 
+SOLVER_NOTES = {
+    "cholesky": "solver: Cholesky (cholespy)",
+    "superlu": "solver: SuperLU (scipy; cholespy is not installed here, frames are slower)",
+}
+
+
+def solver_note(plan):
+    """", solver: ..." for a plan that solves a linear system per frame, else ""."""
+    backend = getattr(plan, "solver_backend", None)
+    return f", {SOLVER_NOTES.get(backend, 'solver: ' + str(backend))}" if backend else ""
+
+
 class Bind(OnActiveMesh):
     """Bind the active mesh with ``runtime`` (again, when it is bound) and show the result."""
 
@@ -85,7 +97,8 @@ class Bind(OnActiveMesh):
         runtime.bind(context, obj, plan)
         notes = "; ".join(getattr(plan, "warnings", []))
         self.report({"WARNING"} if notes else {"INFO"},
-                    self.bound_message(obj) + (f" ({notes})" if notes else ""))
+                    self.bound_message(obj) + solver_note(plan)
+                    + (f" ({notes})" if notes else ""))
         return {"FINISHED"}
 
 

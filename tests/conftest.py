@@ -7,11 +7,30 @@ bpy, into the pytest process. Hooks in a conftest only apply below its folder, s
 registered as a global plugin here; this file is loaded before collection starts.
 """
 
+import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _load_without():
+    """tests/without.py, loaded by path: tests/ must not go on sys.path (tests/core would
+    then shadow the add-on's core package)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parent / "without.py"
+    spec = importlib.util.spec_from_file_location("logexp_without", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+# LOGEXP_WITHOUT=cholespy|libigl: test as on a platform without that wheel (see without.py).
+without = _load_without()
+BLOCKED = without.install()
 
 
 class _RootIsADirectory:
@@ -20,6 +39,12 @@ class _RootIsADirectory:
         if Path(path).resolve() == ROOT:
             return pytest.Dir.from_parent(parent, path=Path(path))
         return None
+
+
+def pytest_report_header(config):
+    if BLOCKED:
+        return "LOGEXP_WITHOUT: {} made unimportable".format(", ".join(sorted(BLOCKED)))
+    return None
 
 
 def pytest_configure(config):

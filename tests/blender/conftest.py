@@ -25,7 +25,8 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="session")
 def extension_zip() -> str:
-    """Path of dist/<id>-<version>-<this platform>.zip; fails (never builds) when it is missing or stale."""
+    """Path of dist/<id>-<version>-<this platform>.zip; fails (never builds) when it is
+    missing or stale."""
     try:
         return harness.find_zip()
     except AssertionError as ex:

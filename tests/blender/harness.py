@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.util
 import json
 import os
 import subprocess
@@ -263,6 +264,12 @@ def _main(payload_file: str) -> int:
     with open(payload_file, encoding="utf-8") as fh:
         payload = json.load(fh)
     sys.modules.setdefault("harness", sys.modules[__name__])
+    # LOGEXP_WITHOUT (passed on in the environment) blocks packages here too.
+    spec = importlib.util.spec_from_file_location(
+        "logexp_without", os.path.join(os.path.dirname(HERE), "without.py"))
+    without = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(without)
+    without.install()
 
     import bpy
 

@@ -149,3 +149,17 @@ def test_path_constraint_follows_a_curve_object(blender):
     for t, pos in out["got"].items():
         expected = [np.interp(float(t), s, P[:, d]) for d in range(3)]
         np.testing.assert_allclose(pos, expected, atol=1e-5)
+
+
+def test_bind_reports_the_solver_in_use(blender):
+    """Users on a platform without cholespy learn from Bind why frames are slower."""
+    import os
+
+    out = blender.run("morph.bind_reports_solver")
+    assert out["ret"] == ["FINISHED"], out["msg"]
+    missing = "cholespy" in os.environ.get("LOGEXP_WITHOUT", "")
+    assert out["backend"] == ("superlu" if missing else "cholesky")
+    expected = "solver: SuperLU" if missing else "solver: Cholesky"
+    reported = [line for line in out["printed"].splitlines() if "Bound" in line]
+    assert reported and expected in reported[0], out["printed"]
+    assert ("cholespy is not installed" in reported[0]) == missing

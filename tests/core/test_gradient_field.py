@@ -59,9 +59,13 @@ def test_edges_opposite_two_right_angles_leave_the_pattern():
     n = len(V)
     lattice_edges = nx * (ny + 1) + ny * (nx + 1)
     assert field.laplacian.nnz == n + 2 * lattice_edges
-    # The pruned system solves like the full product (which stores the ~1e-16 entries).
+    # The pruned system solves like the full product, which stores ~1e-16 entries on the
+    # diagonals with libigl's gradient (the numpy fallback's come out exactly 0 here and scipy
+    # drops them, hence >=).
     full = oracle(V, F, field.areas)
-    assert full.nnz > field.laplacian.nnz
+    assert full.nnz >= field.laplacian.nnz
+    if mesh.libigl() is not None:
+        assert full.nnz > field.laplacian.nnz
     fixed = [0, n - 1]
     rhs = np.random.default_rng(3).normal(size=(n, 3))
     values = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])

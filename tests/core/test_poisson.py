@@ -7,7 +7,6 @@ the code under test; the reference solve uses the shared GradientField and Diric
 
 from typing import NamedTuple
 
-import igl
 import numpy as np
 import pytest
 import scipy.linalg
@@ -457,6 +456,7 @@ def test_euler_at_gimbal_lock_equals_rotation_vector_and_quaternion(bar, bar_pla
 
 @pytest.mark.parametrize("order", [1, 2])
 def test_weights_match_igl_harmonic(order):
+    igl = pytest.importorskip("igl")  # absent under LOGEXP_WITHOUT=libigl
     bar = make_bar(length=6.0, width=0.5, cells=3, slices=25)
     x = bar.V[:, 0]
     anchor = np.flatnonzero(x <= 1e-9)

@@ -1,6 +1,8 @@
 """core.solve.DirichletSolver: both factorisations agree, fixed values keep their order,
 unanchored parts are refused, penalised (soft) parts are accepted."""
 
+import importlib
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -8,6 +10,23 @@ import scipy.sparse as sp
 from core import mesh, solve
 
 SOLVE_TOL = 1e-9  # both factorisations are direct; residuals measured ~1e-13 on this grid
+
+
+
+def importable(name):
+    """True when ``import name`` works (LOGEXP_WITHOUT makes it fail as a missing wheel
+    would)."""
+    try:
+        importlib.import_module(name)
+    except ImportError:
+        return False
+    return True
+
+
+HAVE_CHOLESPY = importable("cholespy")
+needs_cholespy = pytest.mark.skipif(not HAVE_CHOLESPY, reason="cholespy is not importable here")
+# Both factorisations where cholespy imports; SuperLU only where it does not (LOGEXP_WITHOUT).
+BACKENDS = [pytest.param("cholesky", marks=needs_cholespy), "superlu"]
 
 
 def grid(n=12):
@@ -21,7 +40,7 @@ def grid(n=12):
     return V, np.array(F)
 
 
-@pytest.mark.parametrize("backend", ["cholesky", "superlu"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_reproduces_a_harmonic_field_and_keeps_fixed_order(backend):
     V, F = grid()
     L = mesh.cotangent_laplacian(V, F)
@@ -38,6 +57,7 @@ def test_reproduces_a_harmonic_field_and_keeps_fixed_order(backend):
     np.testing.assert_allclose((L @ x)[free], rhs[free], atol=SOLVE_TOL)
 
 
+@needs_cholespy
 def test_backends_agree():
     V, F = grid()
     L = mesh.cotangent_laplacian(V, F)
@@ -63,7 +83,7 @@ def test_unanchored_part_is_refused_and_a_penalised_part_accepted():
         solve.DirichletSolver(L, [0, len(V)], backend="magic")
 
 
-@pytest.mark.parametrize("backend", ["cholesky", "superlu"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_right_hand_side_is_kept_unless_overwrite_is_allowed(backend):
     """Callers' arrays are never changed by default; ``overwrite_rhs=True`` (the morph's
     per-frame path, which owns its array) gives the same solution."""
@@ -83,7 +103,7 @@ def test_right_hand_side_is_kept_unless_overwrite_is_allowed(backend):
                                atol=SOLVE_TOL)
 
 
-@pytest.mark.parametrize("backend", ["cholesky", "superlu"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_background_factorisation_solves_like_the_immediate_one(backend):
     V, F = grid()
     L = mesh.cotangent_laplacian(V, F)
@@ -98,6 +118,7 @@ def test_background_factorisation_solves_like_the_immediate_one(backend):
     np.testing.assert_allclose(lazy.solve(rhs, values), now, atol=SOLVE_TOL)
 
 
+@needs_cholespy
 def test_background_factorisation_reports_its_failure_at_wait():
     """A matrix that is not positive definite fails in the worker; wait() raises the same
     ValueError the immediate factorisation raises."""
@@ -109,3 +130,19 @@ def test_background_factorisation_reports_its_failure_at_wait():
     later.factor_in_background()
     with pytest.raises(ValueError, match="not positive definite"):
         later.wait()
+
+
+def test_auto_backend_is_cholesky_exactly_when_cholespy_imports():
+    """The fallback needs no setting: "auto" (the default every tool uses) takes SuperLU when
+    cholespy is missing, and a solve still works."""
+    V, F = grid(6)
+    s = solve.DirichletSolver(mesh.cotangent_laplacian(V, F), [0, 35])
+    assert s.backend == ("cholesky" if HAVE_CHOLESPY else "superlu")
+    assert np.isfinite(s.solve(np.zeros((len(V), 1)), np.ones((2, 1)))).all()
+
+
+@pytest.mark.skipif(HAVE_CHOLESPY, reason="cholespy is importable (LOGEXP_WITHOUT=cholespy)")
+def test_cholesky_without_cholespy_says_what_to_do():
+    V, F = grid(6)
+    with pytest.raises(ValueError, match="cholespy.*superlu"):
+        solve.DirichletSolver(mesh.cotangent_laplacian(V, F), [0], backend="cholesky")

@@ -181,6 +181,16 @@ def risky_pair_is_reported_and_shown():
             "z": X[corner_vert, 2]}
 
 
+def bind_reports_solver():
+    """What Bind says about the per-frame solver, and what the bound plan uses."""
+    obj, _, _ = make_bar(cuts=4)
+    obj.logexp_morph.source_key, obj.logexp_morph.target_key = "Basis", "Bend"
+    ret, msg, printed = scene.run_op_reporting(bpy.ops.logexp.morph_bind)
+    plan = addon.morph_live.get_plan(obj)
+    return {"ret": ret, "msg": msg, "printed": printed,
+            "backend": getattr(plan, "solver_backend", None)}
+
+
 def cli_morph_bakes(src, out_cache, out_inb, out_nway, out_bad):
     cli = addon.cli
     obj, X, B = make_bar()

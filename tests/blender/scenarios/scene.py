@@ -130,6 +130,27 @@ def run_op(op, **kw):
         return ["CANCELLED"], str(err)
 
 
+def run_op_reporting(op, **kw):
+    """(sorted return set, error message, what the operator reported): in background mode
+    Blender prints reports on the process's stdout, so that file descriptor is captured."""
+    import sys
+    import tempfile
+
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 1)
+        try:
+            ret, msg = run_op(op, **kw)
+        finally:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
+        tmp.seek(0)
+        printed = tmp.read().decode(errors="replace")
+    return ret, msg, printed
+
+
 def change_topology(mesh, edges=2):
     """Cut the first `edges` edges of `mesh` once: its vertex count changes."""
     bm = bmesh.new()
