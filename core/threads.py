@@ -3,18 +3,35 @@
 numpy's array loops, scipy's sparse products and LAPACK's SVD release the GIL, so a second
 thread pays when it gets large, few array operations: half the faces of a frame, a chunk of
 cage points, a factorisation beside a bind's SVD. All of them share one pool whose size is
-decided here: ``LOGEXP_THREADS`` in the environment, else ``min(2, cores)`` (more threads
-measured no faster on the per-frame work, which is bound by memory).
+decided here: ``set_count`` (the add-on preference), else ``LOGEXP_THREADS`` in the
+environment, else ``min(2, cores)`` (more threads measured no faster on the per-frame work,
+which is bound by memory).
 """
 
 import os
 from concurrent.futures import ThreadPoolExecutor
 
 _pool = None
+_chosen = None
+
+
+def set_count(n):
+    """Use ``n`` worker threads from now on; 0 or None returns to ``LOGEXP_THREADS`` or the
+    automatic count. The shared pool is rebuilt at its next use (work already submitted
+    finishes on the old one)."""
+    global _chosen, _pool
+    if n is not None and (int(n) != n or n < 0):
+        raise ValueError(f"threads: expected a whole number >= 0 (0: automatic), got {n!r}")
+    _chosen = int(n) if n else None
+    if _pool is not None:
+        _pool.shutdown(wait=False)
+        _pool = None
 
 
 def count():
     """Worker threads the tools may use (at least 1)."""
+    if _chosen is not None:
+        return _chosen
     value = os.environ.get("LOGEXP_THREADS", "")
     if value.strip().isdigit() and int(value) > 0:
         return int(value)

@@ -59,6 +59,18 @@ class OnBoundMesh(Undoable):
         return obj is not None
 
 
+# Settings whose value follows the add-on preferences until it is set (ui/settings.py).
+PREFERRED_SETTINGS = ("interpolation", "order", "method")
+
+
+def pin_preferred(settings):
+    """Store the preferred methods a bind used, so a later change of the preferences does not
+    change a bound object."""
+    for prop in PREFERRED_SETTINGS:
+        if prop in settings.bl_rna.properties:
+            setattr(settings, prop, getattr(settings, prop))
+
+
 SOLVER_NOTES = {
     "cholesky": "solver: Cholesky (cholespy)",
     "superlu": "solver: SuperLU (scipy; cholespy is not installed here, frames are slower)",
@@ -94,6 +106,7 @@ class Bind(OnActiveMesh):
             plan = self.build(context, obj)
         except ValueError as err:
             return cancel(self, err)
+        pin_preferred(runtime.settings(obj))
         runtime.bind(context, obj, plan)
         notes = "; ".join(getattr(plan, "warnings", []))
         self.report({"WARNING"} if notes else {"INFO"},

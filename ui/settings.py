@@ -6,6 +6,14 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
 
 from ..operators.inbetween import InbetweenOptions
 from ..operators.live import on_setting_changed
+from . import preferences
+from .preferences import CAGE_METHODS, EDIT_ORDERS, MORPH_INTERPOLATIONS
+
+
+def _preferred(prop, preference, items, **kw):
+    """An enum setting whose default is the add-on preference ``preference``."""
+    getter, setter = preferences.follows_preference(prop, preference, items)
+    return EnumProperty(items=items, get=getter, set=setter, **kw)
 
 
 class _BoundTool:
@@ -63,10 +71,8 @@ class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
     ])
     source_key: StringProperty(name="Source", description="Shape key at factor 0")
     target_key: StringProperty(name="Target", description="Shape key at factor 1")
-    interpolation: EnumProperty(name="Interpolation", default="LOGEXP", items=[
-        ("LOGEXP", "Log-Exp", "Rotation and stretch both by exp and log"),
-        ("LINEAR_STRETCH", "Linear Stretch", "Rotation by exp and log, stretch linearly"),
-    ])
+    interpolation: _preferred("interpolation", "morph_interpolation", MORPH_INTERPOLATIONS,
+                              name="Interpolation")
     area_weighting: BoolProperty(name="Area Weighting", default=True,
                                  description="Weigh faces by their area in the solve")
     turns: IntProperty(name="Extra Turns", default=0, soft_min=-3, soft_max=3,
@@ -102,10 +108,7 @@ class LOGEXP_PG_edit(_BoundTool, bpy.types.PropertyGroup):
     anchor_group: StringProperty(name="Anchor", description="Vertices that stay at rest")
     handles: CollectionProperty(type=LOGEXP_PG_edit_handle)
     handle_index: IntProperty(default=0)
-    order: EnumProperty(name="Falloff", default="1", items=[
-        ("1", "Harmonic", "Weights of order 1"),
-        ("2", "Biharmonic", "Weights of order 2: a smoother falloff"),
-    ])
+    order: _preferred("order", "edit_order", EDIT_ORDERS, name="Falloff")
     blend: EnumProperty(name="Blend", default="LOGEXP", update=on_setting_changed,
                         items=[
         ("LOGEXP", "Log-Exp", "Blend rotations and stretches in the Lie algebra"),
@@ -135,13 +138,7 @@ def _region(what):
 class LOGEXP_PG_cage(_BoundTool, bpy.types.PropertyGroup):
     cage: PointerProperty(name="Cage", type=bpy.types.Object, poll=_cage_poll,
                           description="Closed low-poly mesh around the deformed mesh")
-    method: EnumProperty(name="Method", default="MVC", items=[
-        ("MVC", "Mean Value", "Mean value coordinates: affine changes of the cage move the "
-         "mesh exactly"),
-        ("GREEN", "Green", "Green coordinates: shape-preserving (quasi-conformal)"),
-        ("LOGEXP", "Log-Exp", "Blend the cage faces' maps in the Lie algebra, with control of "
-         "rotation, scale and stretch"),
-    ])
+    method: _preferred("method", "cage_method", CAGE_METHODS, name="Method")
     rotation_strength: _strength("Rotation", "rotation")
     scale_strength: _strength("Scale", "uniform scale")
     stretch_strength: _strength("Stretch", "stretch (non-uniform scale)")

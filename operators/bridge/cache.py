@@ -7,9 +7,22 @@ import bpy
 from ...core import pointcache
 
 
+# The add-on's package (this module is <package>.operators.bridge.cache).
+_ADDON_PACKAGE = __package__.rsplit(".", 2)[0]
+
+
+def preferred_cache_folder():
+    """The Point Cache Folder of the add-on preferences ("" when unset or not enabled)."""
+    addon = bpy.context.preferences.addons.get(_ADDON_PACKAGE)
+    return getattr(addon.preferences, "cache_folder", "") if addon is not None else ""
+
+
 def default_cache_path(obj, tool):
-    """``//<object>_<tool>.pc2``: next to the .blend, one file per object and tool."""
-    return "//" + bpy.path.clean_name(f"{obj.name}_{tool}") + ".pc2"
+    """``<object>_<tool>.pc2``, one file per object and tool: in the preferences' Point Cache
+    Folder when one is set, else next to the .blend (``//``)."""
+    name = bpy.path.clean_name(f"{obj.name}_{tool}") + ".pc2"
+    folder = preferred_cache_folder()
+    return os.path.join(bpy.path.abspath(folder), name) if folder else "//" + name
 
 
 def check_cache_path(path):

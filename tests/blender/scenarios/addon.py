@@ -24,6 +24,8 @@ INTERNALS = {
     "poisson": "core.poisson",
     "pointcache": "core.pointcache",
     "solve": "core.solve",
+    "threads": "core.threads",
+    "menus": "ui.menus",
 }
 
 
