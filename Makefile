@@ -73,9 +73,13 @@ test: extension
 
 # The install tests are left out: they check that the bundled cholespy and libigl import.
 FALLBACK_TESTS := tests/core tests/blender --ignore=tests/blender/test_install.py
+# Both runs always happen; the target fails if either failed.
 test-fallbacks: extension
-	LOGEXP_WITHOUT=cholespy $(VENV)/bin/python -m pytest $(FALLBACK_TESTS) $(PYTEST_ARGS)
-	LOGEXP_WITHOUT=libigl $(VENV)/bin/python -m pytest $(FALLBACK_TESTS) $(PYTEST_ARGS)
+	@status=0; for missing in cholespy libigl; do \
+	    echo "=== LOGEXP_WITHOUT=$$missing"; \
+	    LOGEXP_WITHOUT=$$missing $(VENV)/bin/python -m pytest $(FALLBACK_TESTS) $(PYTEST_ARGS) \
+	        || status=1; \
+	done; exit $$status
 
 test-lts: extension-lts
 	$(VENV_LTS)/bin/python -m pytest tests $(PYTEST_ARGS)

@@ -163,3 +163,19 @@ def test_bind_reports_the_solver_in_use(blender):
     reported = [line for line in out["printed"].splitlines() if "Bound" in line]
     assert reported and expected in reported[0], out["printed"]
     assert ("cholespy is not installed" in reported[0]) == missing
+
+
+def test_render_farm_chunks_join_to_the_one_run_bake(blender, tmp_path):
+    """README "Render farm": each farm node bakes its own frame range; the chunks' caches,
+    joined in frame order, are the one-run bake bit for bit (every frame is solved from the
+    bound plan alone, never from the frame before)."""
+    out = blender.run("morph.render_farm_chunks", src=str(tmp_path / "shot.blend"),
+                      folder=str(tmp_path))
+    assert out["rc"] == [0, 0, 0]
+    c = out["caches"]
+    assert [c[k]["start"] for k in ("whole", "first", "second")] == [1.0, 1.0, 13.0]
+    whole = np.array(c["whole"]["frames"])
+    joined = np.concatenate([np.array(c["first"]["frames"]), np.array(c["second"]["frames"])])
+    assert whole.shape[0] == 24
+    assert np.array_equal(joined, whole)
+    assert np.abs(whole[-1] - whole[0]).max() > 0.5, "the morph must move between the ends"

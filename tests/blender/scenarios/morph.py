@@ -296,3 +296,23 @@ def path_constraint_follows_a_curve():
         obj.logexp_morph.factor = t
         got[t] = evaluated(obj)[tip]
     return {"ret": ret, "msg": msg, "got": got, "polyline": [start, mid, end]}
+
+
+def render_farm_chunks(src, folder):
+    """A keyed morph baked from the command line in one run and in two frame chunks, as a
+    render farm splits a shot; returns the three caches as read back."""
+    obj, _, _ = make_bar(cuts=6)
+    obj.logexp_morph.source_key, obj.logexp_morph.target_key = "Basis", "Bend"
+    key_factor(obj, frames=(1, 24), values=(0.0, 1.0))
+    scene.save(src)
+    caches = {}
+    codes = []
+    for label, frames in (("whole", "1:24"), ("first", "1:12"), ("second", "13:24")):
+        cache = os.path.join(folder, label + ".pc2")
+        codes.append(addon.cli.main(
+            ["morph", "--input", src, "--object", "Bar", "--source", "Basis", "--target",
+             "Bend", "--frames", frames, "--bake", "pointcache", "--cache", cache,
+             "--output", os.path.join(folder, label + ".blend")]))
+        data, start, _ = addon.pointcache.read_pc2(cache)
+        caches[label] = {"frames": data, "start": start}
+    return {"rc": codes, "caches": caches}
