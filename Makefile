@@ -2,7 +2,10 @@
 #
 #   make test        pytest tests (core + Blender 5.3 / Python 3.13, venv .venv)
 #   make test-lts    the same against Blender 4.5 LTS / Python 3.11 (venv .venv-lts)
-#   make extension   dist/<id>-<version>.zip, built and validated by Blender's own tool
+#   make test-fallbacks  the core and tool tests twice more, once with cholespy and once with
+#                    libigl made unimportable (LOGEXP_WITHOUT), as on platforms without them
+#   make extension   dist/<id>-<version>-<platform>.zip for six platforms, built and validated
+#                    by Blender's own tool
 #   make demo        python -m scripts.demo (writes into out/demo)
 #   make bench       python -m scripts.bench (writes .bench/results.json and run.json)
 #   make validate    python -m scripts.validate $(DATA): the morph on every pose pair of the
@@ -26,7 +29,7 @@ VENV_LTS := .venv-lts
 REQ := requirements/current.txt
 REQ_LTS := requirements/lts.txt
 
-.PHONY: help venv venv-lts extension extension-lts test test-lts demo bench validate clean distclean
+.PHONY: help venv venv-lts extension extension-lts test test-lts test-fallbacks demo bench validate clean distclean
 
 help:
 	@sed -n 's/^#   //p' Makefile
@@ -55,8 +58,9 @@ $(VENV_LTS)/.stamp: $(REQ_LTS)
 venv: $(VENV)/.stamp
 venv-lts: $(VENV_LTS)/.stamp
 
-# Always rebuilt (about a second once ./wheels/ is filled), so the zip never lags the sources.
-# One zip serves both Blender versions: it carries the cp311 and the cp313 wheels.
+# Always rebuilt (6 s for the six zips once ./wheels/ is filled), so no zip lags the sources.
+# One zip per platform (windows-x64, ..., see blender_manifest.toml); each serves both Blender
+# versions: it carries the cp311 and the cp313 wheels of its platform.
 extension: $(VENV)/.stamp
 	$(VENV)/bin/python tools/build_extension.py
 
@@ -66,6 +70,16 @@ extension-lts: $(VENV_LTS)/.stamp
 
 test: extension
 	$(VENV)/bin/python -m pytest tests $(PYTEST_ARGS)
+
+# The install tests are left out: they check that the bundled cholespy and libigl import.
+FALLBACK_TESTS := tests/core tests/blender --ignore=tests/blender/test_install.py
+# Both runs always happen; the target fails if either failed.
+test-fallbacks: extension
+	@status=0; for missing in cholespy libigl; do \
+	    echo "=== LOGEXP_WITHOUT=$$missing"; \
+	    LOGEXP_WITHOUT=$$missing $(VENV)/bin/python -m pytest $(FALLBACK_TESTS) $(PYTEST_ARGS) \
+	        || status=1; \
+	done; exit $$status
 
 test-lts: extension-lts
 	$(VENV_LTS)/bin/python -m pytest tests $(PYTEST_ARGS)

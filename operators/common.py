@@ -59,6 +59,30 @@ class OnBoundMesh(Undoable):
         return obj is not None
 
 
+# Settings whose value follows the add-on preferences until it is set (ui/settings.py).
+PREFERRED_SETTINGS = ("interpolation", "order", "method")
+
+
+def pin_preferred(settings):
+    """Store the preferred methods a bind used, so a later change of the preferences does not
+    change a bound object."""
+    for prop in PREFERRED_SETTINGS:
+        if prop in settings.bl_rna.properties:
+            setattr(settings, prop, getattr(settings, prop))
+
+
+SOLVER_NOTES = {
+    "cholesky": "solver: Cholesky (cholespy)",
+    "superlu": "solver: SuperLU (scipy; cholespy is not installed here, frames are slower)",
+}
+
+
+def solver_note(plan):
+    """", solver: ..." for a plan that solves a linear system per frame, else ""."""
+    backend = getattr(plan, "solver_backend", None)
+    return f", {SOLVER_NOTES.get(backend, 'solver: ' + str(backend))}" if backend else ""
+
+
 class Bind(OnActiveMesh):
     """Bind the active mesh with ``runtime`` (again, when it is bound) and show the result."""
 
@@ -82,6 +106,7 @@ class Bind(OnActiveMesh):
             plan = self.build(context, obj)
         except ValueError as err:
             return cancel(self, err)
+        pin_preferred(runtime.settings(obj))
         runtime.bind(context, obj, plan)
         for kind, message in self.bound_reports(obj, plan, getattr(plan, "warnings", [])):
             self.report(kind, message)
@@ -92,7 +117,7 @@ class Bind(OnActiveMesh):
         plan's warnings."""
         notes = "; ".join(notes)
         return [({"WARNING"} if notes else {"INFO"},
-                 self.bound_message(obj) + (f" ({notes})" if notes else ""))]
+                 self.bound_message(obj) + solver_note(plan) + (f" ({notes})" if notes else ""))]
 
 
 class Unbind(OnBoundMesh):

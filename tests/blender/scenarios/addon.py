@@ -25,6 +25,8 @@ INTERNALS = {
     "poisson": "core.poisson",
     "pointcache": "core.pointcache",
     "solve": "core.solve",
+    "threads": "core.threads",
+    "menus": "ui.menus",
 }
 
 
