@@ -29,7 +29,6 @@ along the longest side of the mesh, more (up to ``_MAX_CELLS``) when the margin 
 voxels.
 """
 
-import igl
 import numpy as np
 from scipy import ndimage
 
@@ -89,6 +88,17 @@ def enclosing_cage(V, F, faces=DEFAULT_FACES, margin=DEFAULT_MARGIN):
     CV, CF = _decimate(MV, MF, faces)
     CV = _grow(CV, CF, V, _CLEARANCE * distance)
     return CV, CF
+
+
+def _igl():
+    """libigl, which Make Cage needs (marching cubes, quadric decimation, signed distance);
+    ValueError saying so where its wheel is missing (windows-arm64)."""
+    try:
+        import igl
+    except ImportError:
+        raise ValueError("Make Cage needs libigl, which is not installed for this platform; "
+                         "model a cage by hand (a closed low-poly mesh around this one)") from None
+    return igl
 
 
 def _check_mesh(V, F):
@@ -151,7 +161,7 @@ def _offset_surface(V, F, lo, hi, distance):
     grid = np.stack([gx.reshape(-1), gy.reshape(-1), gz.reshape(-1)], axis=1)
     # igl's grid order runs x fastest, then y, then z.
     values = np.ascontiguousarray(np.transpose(field, (2, 1, 0)).reshape(-1) - level)
-    MV, MF, _ = igl.marching_cubes(values, grid, nx, ny, nz, 0.0)
+    MV, MF, _ = _igl().marching_cubes(values, grid, nx, ny, nz, 0.0)
     return MV, np.asarray(MF, dtype=np.int64)
 
 
@@ -160,7 +170,7 @@ def _decimate(V, F, faces):
     dropped."""
     if len(F) > faces:
         # block_intersections: no collapse may make the surface cut itself.
-        U, G, _, _ = igl.qslim(V, F.astype(np.int32), faces, True)
+        U, G, _, _ = _igl().qslim(V, F.astype(np.int32), faces, True)
         V, F = np.asarray(U, dtype=np.float64), np.asarray(G, dtype=np.int64)
     used, F = np.unique(F, return_inverse=True)
     V, F = np.ascontiguousarray(V[used]), F.reshape(-1, 3)
@@ -273,6 +283,7 @@ def _signed_distance(CV, CF, points):
     """Distance of each point from the cage, positive inside, and its nearest cage face. The
     sign comes from the angle-weighted pseudonormal at the nearest point, which is exact for
     a closed manifold cage (and costs an AABB query, not a sum over all faces)."""
+    igl = _igl()
     S, nearest, _, _ = igl.signed_distance(
         points, CV, CF, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
     return -S, nearest

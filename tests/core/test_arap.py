@@ -10,9 +10,10 @@ rest shape with the constraints applied), libigl's gradient, polar.decompose (SV
 
 from pathlib import Path
 
-import igl
 import numpy as np
 import pytest
+
+igl = pytest.importorskip("igl", reason="the comparisons with libigl's ARAP need libigl")
 
 from core import arap, gradient_field, kernels, mesh, poisson, polar
 from edit_meshes import (affine, apply, bend_transform, ends, make_bar, make_cylinder,

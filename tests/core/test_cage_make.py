@@ -6,9 +6,10 @@ a bare point set. Oracles: winding numbers (igl) and the mean value inside test 
 core.cage for enclosure, edge counts for closedness, the signed volume for orientation."""
 
 
-import igl
 import numpy as np
 import pytest
+
+igl = pytest.importorskip("igl", reason="Make Cage needs libigl")
 
 from cage_meshes import icosphere, random_affine, rel_err
 from core import cage, cage_make, mesh
