@@ -27,6 +27,7 @@ TOOLS = [
         ("logexp.edit_handle_remove", "Remove Edit Handle"),
     ]),
     ("LOGEXP_MT_cage", "Cage", [
+        ("logexp.cage_make", "Make Cage"),
         ("logexp.cage_bind", "Bind Cage"),
         ("logexp.cage_apply", "Apply Cage as Shape Key"),
         ("logexp.cage_bake", "Bake Cage Point Cache"),
