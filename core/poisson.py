@@ -180,7 +180,9 @@ class PoissonPlan:
         else:
             self._GtM = sp.csr_matrix((n, 0))
         self.handle_logs = np.zeros((h, 3))
-        self._local_global = arap.LocalGlobal(field)
+        # The local/global operators, built on the first ARAP solve: the harmonic mode never
+        # needs them (a third of a 100k bind).
+        self._arap_field, self._local_global = field, None
         self._laplacian = field.laplacian.tocsr()
         self._size = float(np.linalg.norm(np.ptp(V, axis=0))) if n else 0.0
         self._rotations = None  # (3, 3, n) vertex rotations and (n, 3) field rotation vectors
@@ -360,6 +362,8 @@ class PoissonPlan:
         the pair, and a global step (one back-substitution). Anderson acceleration mixes the
         last global steps; a mixed point whose energy is higher than the last accepted one is
         dropped for the plain step (Peng et al. 2018), so the energy never grows."""
+        if self._local_global is None:
+            self._local_global = arap.LocalGlobal(self._arap_field)
         system = self._local_global
         field = self.weights @ omega  # (n, 3) the field's rotation vector at each vertex
         R = kernels.rodrigues(*field.T)
