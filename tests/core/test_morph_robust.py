@@ -89,3 +89,21 @@ def test_bind_says_when_a_pair_is_risky():
     assert len(clean.sliver_faces) == 0 and len(clean.turned_faces) == 0 and not clean.warnings
     turned = morph.bind(S, R, G)
     assert len(turned.turned_faces) and any("180" in w for w in turned.warnings)
+
+
+@pytest.mark.parametrize("budget", [morph._TREE_DEPTH_BUDGET, 0.0])
+def test_both_trees_keep_a_twist_and_a_swirl(monkeypatch, budget):
+    # A minimum spanning tree deeper than the budget (regular meshes, where it snakes) gives
+    # way to shortest paths of the jumps' eighth powers; a budget of 0 forces that tree here,
+    # so both walks are checked on a body that needs the vector lifting and on a strip bent
+    # 270 degrees in its plane (no fold: edges stay within 10 % of their lengths).
+    monkeypatch.setattr(morph, "_TREE_DEPTH_BUDGET", budget)
+    V, T, F = mm.swirl_tube(2.0)
+    share, _ = assert_no_worse_than_linear(V, T, F)
+    assert share <= 6.0
+    S, G = mm.strip(nx=60, ny=2)
+    B = mm.bend(S, np.radians(270.0), 20.0)
+    X = morph.bind(S, B, G).evaluate(0.5)
+    E = mesh.unique_edges(G)
+    lengths = lambda P: np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)  # noqa: E731
+    assert np.abs(lengths(X) / lengths(S) - 1.0).max() <= 0.1
