@@ -169,14 +169,6 @@ def traceless_exp_apply(Z, v):
     return tuple(e1 * vi + c1 * ui + c2 * wi for vi, ui, wi in zip(v, u, w))
 
 
-def sym_exp_apply(Y, v):
-    """``exp(Y) v`` for symmetric Y (six entries, (6, ...)) and vectors v (x, y, z):
-    ``e^s exp(Y - s I) v`` with s the mean eigenvalue."""
-    s, Z = _split_trace(Y)
-    scale = np.exp(s)
-    return tuple(scale * u for u in traceless_exp_apply(Z, v))
-
-
 def sym_exp(Y):
     """``exp(Y)`` of symmetric matrices given and returned as six entries (6, ...)."""
     s, Z = _split_trace(Y)
@@ -192,11 +184,6 @@ def sym_exp(Y):
             entry = entry + e1
         out[r] = scale * entry
     return out
-
-
-def sym_entries(M):
-    """Six entries (6, ...) of symmetric matrices stored as (3, 3, ...)."""
-    return np.stack([M[i, j] for i, j in SYM_PAIRS])
 
 
 def sym_full(Y):

@@ -431,3 +431,15 @@ def expect_value_error(func, args, must_contain=None):
             f"message {str(info.value)!r} does not mention {must_contain!r}"
         )
     return str(info.value)
+
+
+def importable(name):
+    """True when ``import name`` works (LOGEXP_WITHOUT makes it fail as a missing wheel
+    would)."""
+    import importlib
+
+    try:
+        importlib.import_module(name)
+    except ImportError:
+        return False
+    return True

@@ -73,7 +73,10 @@ def test_symmetric_exponential_matches_eigh_with_repeated_eigenvalues(rng):
     got = kernels.sym_full(kernels.sym_exp(entries(Y)))
     assert np.all(np.abs(np.moveaxis(got, (0, 1), (-2, -1)) - E) <= 1e-13 * scale)
     v = rng.normal(size=(len(Y), 3))
-    applied = np.stack(kernels.sym_exp_apply(entries(Y), tuple(v.T)), axis=1)
+    # exp(Y) v = e^s exp(Y - s I) v: the traceless kernel the per-point paths use
+    s = np.trace(Y, axis1=1, axis2=2) / 3.0
+    Z = entries(Y - s[:, None, None] * np.eye(3))
+    applied = np.exp(s)[:, None] * np.stack(kernels.traceless_exp_apply(Z, tuple(v.T)), axis=1)
     expected = np.einsum("mij,mj->mi", E, v)
     assert np.all(np.abs(applied - expected) <= 1e-13 * scale[:, 0] * np.abs(v).max())
 

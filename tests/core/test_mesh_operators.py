@@ -8,7 +8,6 @@ libigl and are skipped under LOGEXP_WITHOUT=libigl, where every other test runs 
 fallbacks instead.
 """
 
-import importlib
 
 import numpy as np
 import pytest
@@ -16,18 +15,9 @@ import scipy.sparse as sp
 from scipy.spatial import ConvexHull
 
 from core import harmonic, mesh
+from sampling import importable
 
 TOL = 1e-10
-
-
-def importable(name):
-    """True when ``import name`` works (LOGEXP_WITHOUT makes it fail as a missing wheel
-    would)."""
-    try:
-        importlib.import_module(name)
-    except ImportError:
-        return False
-    return True
 
 
 HAVE_IGL = importable("igl")

@@ -1,26 +1,15 @@
 """core.solve.DirichletSolver: both factorisations agree, fixed values keep their order,
 unanchored parts are refused, penalised (soft) parts are accepted."""
 
-import importlib
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
 from core import mesh, solve
+from sampling import importable
 
 SOLVE_TOL = 1e-9  # both factorisations are direct; residuals measured ~1e-13 on this grid
-
-
-
-def importable(name):
-    """True when ``import name`` works (LOGEXP_WITHOUT makes it fail as a missing wheel
-    would)."""
-    try:
-        importlib.import_module(name)
-    except ImportError:
-        return False
-    return True
 
 
 HAVE_CHOLESPY = importable("cholespy")
