@@ -80,6 +80,10 @@ def build_parser():
     c.add_argument("--bake", choices=("pointcache", "none"), default="pointcache")
     c.add_argument("--cache", help="point cache file (default: next to the output file)")
     c.add_argument("--output", required=True, help="blend file to write")
+    for subparser in (p, m, e, c):
+        subparser.add_argument("--overwrite", action="store_true",
+                               help="allow --output to be the input file, which is then "
+                               "replaced (refused without it)")
     return parser
 
 
@@ -221,13 +225,55 @@ def _run_cage(args):
     return _bind_and_bake(args, obj, s, bpy.ops.logexp.cage_bind, bpy.ops.logexp.cage_bake)
 
 
+def _same_file(a, b):
+    if not a or not b:
+        return False
+    if os.path.exists(a) and os.path.exists(b):
+        return os.path.samefile(a, b)
+    return os.path.normcase(os.path.abspath(a)) == os.path.normcase(os.path.abspath(b))
+
+
+def check_arguments(args):
+    """What is wrong with the arguments as a whole ("" when nothing), checked before the
+    input is opened and anything is written. Relative paths are relative to the working
+    directory, as for any command."""
+    source = os.path.abspath(args.input) if getattr(args, "input", None) else bpy.data.filepath
+    output = os.path.abspath(args.output)
+    if os.path.isdir(output):
+        return f"--output {args.output} is a folder: give a .blend file name"
+    if not os.path.isdir(os.path.dirname(output)):
+        return f"the folder of --output does not exist: {os.path.dirname(output)}"
+    if _same_file(source, output) and not args.overwrite:
+        return (f"--output {args.output} is the input file: give another --output, or add "
+                "--overwrite to replace the input")
+    if getattr(args, "bake", "none") == "pointcache":
+        if not args.frames:
+            return "--bake pointcache needs --frames START:END"
+        if args.frames[1] < args.frames[0]:
+            return (f"--frames {args.frames[0]}:{args.frames[1]}: the end comes before the "
+                    "start")
+        if args.cache:
+            cache = os.path.abspath(args.cache)
+            if os.path.isdir(cache):
+                return f"--cache {args.cache} is a folder: give a .pc2 file name"
+            if not os.path.isdir(os.path.dirname(cache)):
+                return f"the folder of --cache does not exist: {os.path.dirname(cache)}"
+            if _same_file(cache, source) or _same_file(cache, output):
+                return "--cache must be a .pc2 file, not the input or output .blend"
+    return ""
+
+
 def _bind_and_bake(args, obj, settings, bind_op, bake_op, bake_options=None, at_start=True,
                    after_bind=None):
     """Bind (``at_start``: as the shot starts, controls and cages where frame START has
-    them), run ``after_bind``, save the output, bake (its point cache next to it, with
-    ``bake_options`` for the bake operator), save again."""
+    them), run ``after_bind``, bake (its point cache next to the output unless ``--cache``
+    says where, with ``bake_options`` for the bake operator), then write the output. A bake
+    that fails writes nothing: the output is saved only after it. The Mesh Cache modifier
+    keeps the cache path relative to the output (``//``), unless ``--cache`` was absolute."""
     override = bridge.make_active(bpy.context.view_layer, obj)
     scene = bpy.context.scene
+    output = os.path.abspath(args.output)
+    cache = ""
     try:
         if at_start:
             with bridge.kept_frame(scene):
@@ -239,17 +285,23 @@ def _bind_and_bake(args, obj, settings, bind_op, bake_op, bake_options=None, at_
             settings.frame_start, settings.frame_end = args.frames
         if after_bind is not None:
             after_bind()
-        output = os.path.abspath(args.output)
-        bpy.ops.wm.save_as_mainfile(filepath=output)
         if args.bake == "pointcache":
-            if not args.frames:
-                return _fail("--bake pointcache needs --frames START:END")
-            settings.cache_path = args.cache or ""
+            tool = settings.path_from_id().removeprefix("logexp_")
+            cache = os.path.abspath(args.cache) if args.cache else os.path.join(
+                os.path.dirname(output), bridge.cache_file_name(obj, tool))
+            settings.cache_path = cache
         if args.bake != "none":
             _call(bake_op, override, **(bake_options or {}))
     except RuntimeError as err:
         return _fail(str(err).removeprefix("Error: ").strip())
-    bpy.ops.wm.save_mainfile()
+    bpy.ops.wm.save_as_mainfile(filepath=output)
+    if cache and not (args.cache and os.path.isabs(args.cache)):
+        relative = bridge.relative_to_blend(cache)
+        settings.cache_path = relative
+        for mod in bridge.mesh_cache_modifiers(obj):
+            if _same_file(bpy.path.abspath(mod.filepath), cache):
+                mod.filepath = relative
+        bpy.ops.wm.save_mainfile()
     print(f"logexp: wrote {output}")
     return 0
 
@@ -262,6 +314,9 @@ def main(argv):
         args = parser.parse_args(list(argv))
     except SystemExit as exit_:
         return int(exit_.code or 0) if exit_.code not in (None, 0) else 0
+    problem = check_arguments(args)
+    if problem:
+        return _fail(problem)
     if getattr(args, "input", None):
         try:
             bpy.ops.wm.open_mainfile(filepath=args.input)

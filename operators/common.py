@@ -140,11 +140,12 @@ class ApplyAsShapeKey(OnBoundMesh):
         obj = context.active_object
         try:
             X = self.runtime.evaluate(obj)
-        except ValueError as err:
+            with bridge.all_or_nothing(obj):
+                name = bridge.add_shape_key(obj, self.runtime.applied_name, X, value=1.0)
+        except (ValueError, OSError) as err:
             return cancel(self, err)
         self.runtime.settings(obj).created_basis = False  # the basis now carries a real key
         self.runtime.unbind(obj)
-        name = bridge.add_shape_key(obj, self.runtime.applied_name, X, value=1.0)
         self.report({"INFO"}, f'Applied as shape key "{name}"')
         return {"FINISHED"}
 
@@ -156,7 +157,8 @@ class BakePointCache(OnBoundMesh):
     the bake is the same whatever frame the user was on."""
 
     def bake_point_cache(self, context, obj):
-        """Bake and unbind; returns the message to report (ValueError, OSError on failure)."""
+        """Bake and unbind; returns the message to report (ValueError, OSError on failure,
+        with nothing changed: the unbind comes last)."""
         runtime = self.runtime
         s = runtime.settings(obj)
         runtime.check_object(obj)
@@ -172,8 +174,10 @@ class BakePointCache(OnBoundMesh):
         return self.bake_point_cache(context, obj)
 
     def execute(self, context):
+        obj = context.active_object
         try:
-            message = self.bake(context, context.active_object)
+            with bridge.all_or_nothing(obj):  # a failed bake leaves the object as it was
+                message = self.bake(context, obj)
         except (ValueError, OSError) as err:
             return cancel(self, err)
         self.report({"INFO"}, message)

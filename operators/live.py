@@ -145,27 +145,46 @@ def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path, tool)
     """Write ``evaluate()`` at every frame of the range into a PC2 file and add a Mesh Cache
     modifier that plays it. ``evaluate`` is called after ``frame_set`` of each frame; the live
     handlers are paused meanwhile (each frame is solved once). An empty ``path`` means
-    ``default_cache_path``. Returns the absolute path written."""
+    ``default_cache_path``. Returns the absolute path written.
+
+    Each frame goes to disk as it is made (memory does not grow with the frame count), into
+    a temporary file beside the cache that replaces it only once every frame is written and
+    the modifier added: on any error the temporary file and the modifier are removed and an
+    older cache file is left as it was. Progress shows in the status bar and, in background
+    runs, as a printed line every tenth of the frames."""
     global _busy
     if frame_end < frame_start:
         raise ValueError(f"End frame ({frame_end}) comes before start frame ({frame_start})")
-    path = path or bridge.default_cache_path(obj, tool)
-    bridge.check_cache_path(path)
+    absolute, stored = bridge.cache_paths(path or bridge.default_cache_path(obj, tool))
     scene = context.scene
     wm = context.window_manager
-    frames = np.empty((frame_end - frame_start + 1, bridge.vertex_count(obj), 3))
-    wm.progress_begin(0, len(frames))
-    with bridge.kept_frame(scene):  # back to the user's frame once the handlers run again
-        _busy = True
-        try:
-            for i, frame in enumerate(range(frame_start, frame_end + 1)):
-                bridge.set_frame(scene, frame)
-                frames[i] = evaluate()
-                wm.progress_update(i + 1)
-        finally:
-            _busy = False
-            wm.progress_end()
-    return bridge.write_point_cache(obj, path, frames, frame_start)
+    count = frame_end - frame_start + 1
+    report_every = max(1, -(-count // 10)) if bpy.app.background else 0
+    writer = bridge.point_cache_writer(absolute, bridge.vertex_count(obj), frame_start)
+    mod = None
+    try:
+        wm.progress_begin(0, count)
+        with bridge.kept_frame(scene):  # back to the user's frame once the handlers run again
+            _busy = True
+            try:
+                for i, frame in enumerate(range(frame_start, frame_end + 1)):
+                    bridge.set_frame(scene, frame)
+                    writer.append(evaluate())
+                    wm.progress_update(i + 1)
+                    if report_every and ((i + 1) % report_every == 0 or i + 1 == count):
+                        print(f"LogExp: baked frame {frame} ({i + 1} of {count}, "
+                              f"{100 * (i + 1) // count}%) to {absolute}", flush=True)
+            finally:
+                _busy = False
+                wm.progress_end()
+        mod = bridge.add_mesh_cache(obj, stored, frame_start)
+        writer.close()
+    except BaseException:
+        writer.abort()
+        if mod is not None:
+            bridge.remove_modifier(obj, mod)
+        raise
+    return absolute
 
 
 class Runtime:

@@ -59,13 +59,17 @@ class LOGEXP_OT_morph_bake(_Morph, common.BakePointCache, bpy.types.Operator):
         return message
 
 
+_NAME_BYTES = 63  # Blender's longest shape-key and custom-property name
+
+
 def slider_name(obj):
     return f"LogExp {obj.logexp_morph.target_key}"
 
 
 def bake_inbetweens(obj, plan):
     """Shape keys at t = 0, 1/(N+1), ..., 1, each driven by a hat function of one slider;
-    unbinds."""
+    unbinds. Names are checked and positions computed before anything is added; the caller
+    runs it in ``bridge.all_or_nothing`` so an error later removes what was added."""
     settings = obj.logexp_morph
     if settings.mode != "TWO_KEY":
         raise ValueError("In-between keys need the two-key mode (one slider); bake an N-way "
@@ -79,8 +83,14 @@ def bake_inbetweens(obj, plan):
     if clash:
         raise ValueError(f'Shape key "{clash[0]}" already exists: remove the earlier bake '
                          "or rename it")
-    positions = [plan.evaluate(float(t)) for t in ts]
     slider = slider_name(obj)
+    longest = max([slider] + names, key=lambda text: len(text.encode()))
+    if len(longest.encode()) > _NAME_BYTES:
+        over = len(longest.encode()) - _NAME_BYTES
+        raise ValueError(f'The baked name "{longest}" is longer than Blender keeps '
+                         f'({_NAME_BYTES} bytes): rename the target key '
+                         f'"{settings.target_key}" {over} character(s) shorter')
+    positions = [plan.evaluate(float(t)) for t in ts]
     bridge.add_slider(obj, slider, settings.factor,
                       f"Baked LogExp morph to {settings.target_key}")
     skip_source = settings.source_key == bridge.reference_key_name(obj)

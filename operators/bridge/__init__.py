@@ -10,15 +10,18 @@ Everything crosses as numpy arrays: positions ``(n, 3)`` float64, triangles ``(m
 - ``cache``: point-cache files and the Mesh Cache modifier;
 - ``objects``: matrices, rotation channels, library links, selection, new mesh objects;
 - ``anim``: transform f-curves, sampling and keying transforms, keyed properties;
+- ``rollback``: all-or-nothing changes (what a failed bake added is removed again);
 - ``scene``: frames, render locking, timers, depsgraph updates.
 
 Every public name of the rooms is also a name of this package (``bridge.triangles``).
 """
 
 from .anim import (TRANSFORM_CHANNELS, add_slider, animated_channels, copy_keyframes,
-                   is_animated, key_property, key_transforms, keyed_frames,
+                   is_animated, key_property, key_transforms, keyed_frames, property_path,
                    sample_basis_matrices, transform_fcurves)
-from .cache import add_mesh_cache, check_cache_path, default_cache_path, write_point_cache
+from .cache import (add_mesh_cache, cache_file_name, cache_paths, check_cache_path,
+                    default_cache_path, mesh_cache_modifiers, point_cache_writer,
+                    relative_to_blend, remove_modifier)
 from .groups import vertex_group_indices, vertex_group_weights
 from .keys import (add_shape_key, drive_key_by_property, ensure_shape_key, key_point_count,
                    key_positions, mute_keys, reference_key_name, remove_result_key,
@@ -31,5 +34,6 @@ from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evalua
 from .objects import (EULER_MODES, add_mesh_object, basis_matrix, euler_matrices, exists,
                       is_linked, make_active, object_named, rotates_in_euler, rotation_euler,
                       select_only, select_pose_bone, world_matrix)
+from .rollback import all_or_nothing
 from .scene import (call_later, changed_objects, is_rendering, kept_frame,
                     lock_interface_for_render, mesh_objects, set_frame, set_frame_range)

@@ -63,6 +63,11 @@ def key_property(obj, data_path, frame, value):
     obj.keyframe_insert(data_path, frame=frame)
 
 
+def property_path(name):
+    """The data path of the custom property ``name`` (quotes, backslashes escaped)."""
+    return f'["{bpy.utils.escape_identifier(name)}"]'
+
+
 def add_slider(obj, name, value, description):
     """A custom float property ``name`` on ``obj`` from 0 to 1, set to ``value``."""
     obj[name] = float(value)
@@ -77,7 +82,7 @@ def copy_keyframes(obj, source_path, target_prop):
     source = next((fc for fc in curves if fc.data_path == source_path), None)
     if source is None:
         return
-    path = f'["{target_prop}"]'
+    path = property_path(target_prop)
     for kp in source.keyframe_points:
         obj[target_prop] = kp.co.y
         obj.keyframe_insert(path, frame=kp.co.x)

@@ -6,6 +6,7 @@ Keys are named by their names; the ``ShapeKey`` level (``shape_key_positions``,
 
 import numpy as np
 
+from .anim import property_path
 from .mesh import float32_buffer, vertex_positions
 
 
@@ -158,5 +159,5 @@ def drive_key_by_property(obj, key_name, prop, expression):
     var.type = "SINGLE_PROP"
     var.targets[0].id_type = "OBJECT"
     var.targets[0].id = obj
-    var.targets[0].data_path = f'["{prop}"]'
+    var.targets[0].data_path = property_path(prop)
     driver.expression = expression
