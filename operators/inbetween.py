@@ -85,15 +85,20 @@ class LOGEXP_OT_inbetween(InbetweenOptions, bpy.types.Operator):
         wm = context.window_manager
         inserted = 0
         wm.progress_begin(0, len(plan))
-        with bridge.kept_frame(scene):
-            try:
-                bridge.set_frame(scene, self.frame_start)
-                for i, (target, frames, loc, rot, scale, channels) in enumerate(plan):
-                    inserted += bridge.key_transforms(target, frames, loc, rot, scale,
-                                                      channels)
-                    wm.progress_update(i + 1)
-            finally:
-                wm.progress_end()
+        try:
+            # Keys on every target or on none: an error removes the keys added so far.
+            with bridge.kept_frame(scene), \
+                    bridge.all_or_nothing(*(step[0].id_data for step in plan)):
+                try:
+                    bridge.set_frame(scene, self.frame_start)
+                    for i, (target, frames, loc, rot, scale, channels) in enumerate(plan):
+                        inserted += bridge.key_transforms(target, frames, loc, rot, scale,
+                                                          channels)
+                        wm.progress_update(i + 1)
+                finally:
+                    wm.progress_end()
+        except (ValueError, RuntimeError) as err:
+            return common.cancel(self, err)
         if shear > 1e-4:
             self.report({"WARNING"},
                         f"The path passes through shear of {shear:.3g} that location, "

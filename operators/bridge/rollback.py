@@ -1,15 +1,17 @@
 """All-or-nothing changes: what a bake adds to an object is taken away again when it fails.
 
 ``all_or_nothing(obj)`` notes what the object has before the block (shape keys with their
-mute and value, drivers on them, custom properties, f-curves, modifiers) and, when the block
+mute and value, drivers on them, custom properties, f-curves and their keys, modifiers, the
+transform channels of the object and its pose bones) and, when the block
 raises, removes what was added, puts mute and value back and re-raises, so the operator can
-report the error with the file as it was. Values of f-curves that existed before are not
-tracked: a bake only adds f-curves.
+report the error with the file as it was. In f-curves that existed before, keys added at new
+frames are removed and keys at the old frames get their old values back.
 """
 
 import contextlib
 
 import bpy
+import numpy as np
 
 from .anim import _fcurves
 
@@ -32,12 +34,16 @@ class _Snapshot:
                        if key is not None else {})
         self.key_drivers = _drivers(key)
         self.key_anim = key is not None and key.animation_data is not None
-        self.props = set(obj.keys())
-        self.fcurves = {(fc.data_path, fc.array_index) for fc in _fcurves(obj)}
+        self.props = {k: obj[k] for k in obj.keys()}
+        self.fcurves = {(fc.data_path, fc.array_index): _points(fc) for fc in _fcurves(obj)}
         self.anim = obj.animation_data is not None
         self.action = obj.animation_data.action if self.anim else None
         self.actions = set(bpy.data.actions)
         self.modifiers = {m.name for m in obj.modifiers}
+        # Transform channels a keying step sets before it keys them.
+        self.basis = obj.matrix_basis.copy()
+        self.bones = ({b.name: b.matrix_basis.copy() for b in obj.pose.bones}
+                      if obj.pose is not None else {})
 
     def restore(self):
         obj = self.obj
@@ -65,15 +71,50 @@ class _Snapshot:
             else:
                 bag = _channelbag(obj)
                 if bag is not None:
-                    for fc in [fc for fc in bag.fcurves
-                               if (fc.data_path, fc.array_index) not in self.fcurves]:
-                        bag.fcurves.remove(fc)
+                    for fc in list(bag.fcurves):
+                        old = self.fcurves.get((fc.data_path, fc.array_index))
+                        if old is None:
+                            bag.fcurves.remove(fc)
+                        else:
+                            _restore_points(fc, old)
             if not self.anim:
                 obj.animation_data_clear()
-        for name in [n for n in obj.keys() if n not in self.props]:
-            del obj[name]
+        for name in list(obj.keys()):
+            if name not in self.props:
+                del obj[name]
+            elif isinstance(self.props[name], (int, float, str)) and \
+                    obj[name] != self.props[name]:
+                obj[name] = self.props[name]
         for mod in [m for m in obj.modifiers if m.name not in self.modifiers]:
             obj.modifiers.remove(mod)
+        obj.matrix_basis = self.basis
+        for name, matrix in self.bones.items():
+            bone = obj.pose.bones.get(name)
+            if bone is not None:
+                bone.matrix_basis = matrix
+
+
+def _points(fc):
+    """The keys of an f-curve as a (k, 2) array of (frame, value)."""
+    co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
+    fc.keyframe_points.foreach_get("co", co)
+    return co.reshape(-1, 2)
+
+
+def _restore_points(fc, old):
+    """Remove keys at frames ``old`` did not have; give the others their old values."""
+    now = _points(fc)
+    if np.array_equal(now, old):
+        return
+    values = {float(x): float(y) for x, y in old}
+    points = fc.keyframe_points
+    for i in range(len(points) - 1, -1, -1):
+        x = float(now[i, 0])
+        if x not in values:
+            points.remove(points[i])
+        elif points[i].co.y != values[x]:
+            points[i].co.y = values[x]
+    fc.update()
 
 
 def _channelbag(obj):
@@ -86,11 +127,12 @@ def _channelbag(obj):
 
 
 @contextlib.contextmanager
-def all_or_nothing(obj):
-    """Run the block; if it raises, undo what it added to ``obj`` and re-raise."""
-    snapshot = _Snapshot(obj)
+def all_or_nothing(*objects):
+    """Run the block; if it raises, undo what it added to ``objects`` and re-raise."""
+    snapshots = [_Snapshot(obj) for obj in dict.fromkeys(objects)]
     try:
         yield
     except BaseException:
-        snapshot.restore()
+        for snapshot in snapshots:
+            snapshot.restore()
         raise
