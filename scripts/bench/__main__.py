@@ -1,10 +1,10 @@
 """`make bench`: ``python -m scripts.bench [--only NAME] [--timeout SECONDS]``.
 
-Runs the modules morph (required), poisson, edit_blender, cage and cage_blender one after the
-other, each in a fresh interpreter, so that one's imports, threads and heap do not colour
-another's timings or memory (the machine has two shared cores). A module that does not
-import, raises, returns something else than a mapping of numbers or overruns the timeout is
-reported and the others still count.
+Runs the modules morph (required), poisson, edit_blender, cage, cage_blender and
+pointcache_blender one after the other, each in a fresh interpreter, so that one's imports,
+threads and heap do not colour another's timings or memory (the machine has two shared
+cores). A module that does not import, raises, returns something else than a mapping of
+numbers or overruns the timeout is reported and the others still count.
 
 Writes .bench/results.json (every module's metrics in one flat mapping, plus
 ``openblas_coretype_set`` = 1 when OPENBLAS_CORETYPE is set) and .bench/run.json (what ran, how
@@ -34,7 +34,8 @@ from ..common.process import BENCH_DIR, REPO_ROOT, machine_speed
 RESULTS_FILE = os.path.join(BENCH_DIR, "results.json")
 RUN_FILE = os.path.join(BENCH_DIR, "run.json")
 MODULES = ("bench_morph", "bench_poisson", "bench_edit_blender", "bench_cage",
-           "bench_cage_blender")  # the labels in run.json; module scripts.bench.<name>
+           "bench_cage_blender", "bench_pointcache_blender")  # labels in run.json; module
+# scripts.bench.<name without "bench_">
 REQUIRED = MODULES[0]
 DEFAULT_TIMEOUT = 1800.0  # seconds per module
 OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS",
@@ -54,6 +55,9 @@ GOALS = {
     "cage_bind_peak_mb_100k": [("<=", 600.0)],
     # The issue's bind goal, for Bind as a user presses it (bench_cage_blender).
     "cage_blender_bind_s_100k": [("<=", 10.0), ("<", "meshdeform_bind_s_100k")],
+    # Issue 13 row 11: a streamed bake does not grow with the frame count.
+    "pointcache_bake_peak_mb_90k_400": [("<=", 300.0),
+                                        ("<", "pointcache_inmemory_peak_mb_90k_400")],
 }
 BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
@@ -66,6 +70,7 @@ BASELINES = {
     "cage_logexp_frame_ms_100k": ["meshdeform_frame_ms_100k"],
     "cage_blender_bind_s_100k": ["meshdeform_bind_s_100k", "cage_bind_s_100k"],
     "cage_blender_frame_ms_100k": ["meshdeform_frame_ms_100k", "cage_frame_ms_100k"],
+    "pointcache_bake_peak_mb_90k_400": ["pointcache_inmemory_peak_mb_90k_400"],
 }
 OPERATORS = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b,
              ">=": lambda a, b: a >= b, ">": lambda a, b: a > b}

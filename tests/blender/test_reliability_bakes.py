@@ -110,3 +110,14 @@ def test_cli_checks_all_arguments_before_it_writes(blender, tmp_path):
     assert over["rc"] == 0 and over["replaced"] and over["cache"]
     assert over["modifier"] == "//Bar_morph.pc2"
     assert all(out["help"].values()), out["help"]
+
+
+def test_point_cache_bake_prints_progress_in_background_runs(blender, tmp_path):
+    out = blender.run("reliability_bakes.point_cache_bake_prints_progress",
+                      folder=str(tmp_path))
+    assert out["ret"] == ["FINISHED"], out["msg"]
+    assert out["background"] is True
+    # A line every tenth of the 20 frames: frames 2, 4, ..., 20, the last at 100%.
+    assert len(out["lines"]) == 10, out["lines"]
+    assert "baked frame 2 (2 of 20, 10%)" in out["lines"][0]
+    assert "baked frame 20 (20 of 20, 100%)" in out["lines"][-1]

@@ -284,3 +284,16 @@ def cli_checks_arguments_before_writing(folder):
         helps[sub] = "--overwrite" in text.getvalue()
     out["help"] = helps
     return out
+
+
+def point_cache_bake_prints_progress(folder):
+    """A 20-frame bake in a background run: what it prints."""
+    obj, _, _ = morph.make_bar(cuts=4)
+    morph.bind(obj)
+    morph.key_factor(obj, frames=(1, 20), values=(0.0, 1.0))
+    scene.save(os.path.join(folder, "shot.blend"))
+    s = obj.logexp_morph
+    s.frame_start, s.frame_end, s.cache_path = 1, 20, "//bar.pc2"
+    (ret, msg), printed = scene.run_op_printed(bpy.ops.logexp.morph_bake, target="POINTCACHE")
+    return {"ret": ret, "msg": msg, "background": bpy.app.background,
+            "lines": [ln for ln in printed.splitlines() if ln.startswith("LogExp: baked")]}
