@@ -142,7 +142,7 @@ class ApplyAsShapeKey(OnBoundMesh):
             X = self.runtime.evaluate(obj)
             with bridge.all_or_nothing(obj):
                 name = bridge.add_shape_key(obj, self.runtime.applied_name, X, value=1.0)
-        except (ValueError, OSError) as err:
+        except (ValueError, OSError, RuntimeError) as err:  # Blender raises RuntimeError
             return cancel(self, err)
         self.runtime.settings(obj).created_basis = False  # the basis now carries a real key
         self.runtime.unbind(obj)
@@ -178,7 +178,7 @@ class BakePointCache(OnBoundMesh):
         try:
             with bridge.all_or_nothing(obj):  # a failed bake leaves the object as it was
                 message = self.bake(context, obj)
-        except (ValueError, OSError) as err:
+        except (ValueError, OSError, RuntimeError) as err:  # Blender raises RuntimeError
             return cancel(self, err)
         self.report({"INFO"}, message)
         return {"FINISHED"}
