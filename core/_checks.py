@@ -24,8 +24,30 @@ def batch(x, trailing, name="input"):
         )
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(f"{name}: contains NaN or infinite values (first at index {tuple(bad)})")
+        raise ValueError(f"{name}: contains NaN or infinite values (first at "
+                         f"{place(bad, arr.ndim - k, trailing)})")
     return arr
+
+
+def place(index, leading, trailing):
+    """Words for an element's place, in plain numbers: "vertex 5" in an (n, 3) array of
+    positions, "entry 2" or "entry (2, 1)" elsewhere."""
+    index = [int(i) for i in index]
+    if leading == 1 and tuple(trailing) == (3,):
+        return f"vertex {index[0]}"
+    where = index[:leading] if leading else index
+    return "entry " + (str(where[0]) if len(where) == 1 else
+                       "(" + ", ".join(str(i) for i in where) + ")")
+
+
+def finite_result(X, what, fix="use a value closer to the 0..1 range"):
+    """``X`` unchanged, or ValueError saying that ``what`` (e.g. "factor 1000") gives
+    positions too large for numbers to hold, and ``fix``: the result is never written as NaN
+    or inf."""
+    if not np.all(np.isfinite(X)):
+        raise ValueError(f"{what} carries the shape beyond what numbers can hold (infinite "
+                         f"positions); {fix}")
+    return X
 
 
 def square(x, sizes, name="input"):

@@ -151,6 +151,12 @@ def _check_cage(V, F):
     _, counts = np.unique(undirected, axis=0, return_counts=True)
     boundary = int(np.count_nonzero(counts == 1))
     nonmanifold = int(np.count_nonzero(counts > 2))
+    if boundary and not nonmanifold and _welding_closes(V, F, boundary):
+        raise ValueError(
+            f"cage: {boundary} open edge(s) lie on top of other open edges: the cage looks "
+            "closed but its vertices are not welded; merge them (Edit Mode, select all, "
+            "Mesh > Clean Up > Merge by Distance) and bind again"
+        )
     if boundary or nonmanifold:
         parts = []
         if boundary:
@@ -176,6 +182,82 @@ def _check_cage(V, F):
         F = F[:, [0, 2, 1]]
         notes.append("cage normals point inward; they were flipped for the binding")
     return V, F, notes
+
+
+def _boundary_edge_count(F):
+    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return int(np.count_nonzero(counts == 1))
+
+
+def _welding_closes(V, F, boundary):
+    """True when welding the cage's coincident vertices (within 1e-6 of its size) leaves
+    fewer open edges than ``boundary``: an unwelded closed surface, not a real hole."""
+    size = float(np.linalg.norm(np.ptp(V, axis=0))) or 1.0
+    _, weld = np.unique(np.round(V / (1e-6 * size)), axis=0, return_inverse=True)
+    W = weld.reshape(-1)[F]
+    W = W[(W[:, 0] != W[:, 1]) & (W[:, 1] != W[:, 2]) & (W[:, 2] != W[:, 0])]
+    return len(W) > 0 and _boundary_edge_count(W) < boundary
+
+
+def winding_numbers(V, F, X, chunk=256):
+    """How many times the closed triangle surface ``(V, F)`` winds around each point of
+    ``X`` (k, 3): 1 inside an outward surface, 0 outside, -1 where it is inside out (the sum
+    of the faces' signed solid angles over 4 pi; Van Oosterom and Strackee's formula)."""
+    out = np.empty(len(X))
+    for s in range(0, len(X), chunk):
+        a, b, c = (V[F[:, i]][None] - X[s:s + chunk, None] for i in range(3))
+        la, lb, lc = (np.linalg.norm(v, axis=-1) for v in (a, b, c))
+        triple = np.einsum("pfi,pfi->pf", a, np.cross(b, c))
+        den = (la * lb * lc + np.einsum("pfi,pfi->pf", a, b) * lc
+               + np.einsum("pfi,pfi->pf", a, c) * lb + np.einsum("pfi,pfi->pf", b, c) * la)
+        out[s:s + chunk] = np.arctan2(triple, den).sum(axis=1) / (2.0 * np.pi)
+    return out
+
+
+def crossing_edges(V, F, chunk=64):
+    """Edges ``(k, 2)`` of the triangle surface ``(V, F)`` that pass through one of its
+    faces they do not touch (a surface pushed through itself); coplanar overlaps are not
+    counted."""
+    edges = np.unique(np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]),
+                              axis=1), axis=0)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    found = []
+    for s in range(0, len(edges), chunk):
+        e = edges[s:s + chunk]
+        p, q = V[e[:, 0]][:, None], V[e[:, 1]][:, None]  # (k, 1, 3) against (m, 3) faces
+
+        def vol(x, y, z, w):
+            return (np.cross(y - x, z - x) * (w - x)).sum(axis=-1)
+
+        sp, sq = vol(a, b, c, p), vol(a, b, c, q)  # sides of the face's plane
+        s1, s2, s3 = vol(p, a, b, q), vol(p, b, c, q), vol(p, c, a, q)  # sides of the edges
+        through = (sp * sq < 0) & (((s1 > 0) & (s2 > 0) & (s3 > 0))
+                                   | ((s1 < 0) & (s2 < 0) & (s3 < 0)))
+        touching = (e[:, None, :, None] == F[None, :, None, :]).any(axis=(2, 3))
+        hit = np.any(through & ~touching, axis=1)
+        found.append(e[hit])
+    return np.concatenate(found) if found else np.zeros((0, 2), dtype=np.int64)
+
+
+def _none_enclosed(V, F, X):
+    """The words for a bind in which no point is inside the cage: the cage may be away from
+    the mesh, inside out around it, or pushed through itself."""
+    n = len(X)
+    sample = X[:: max(1, n // 1000)]
+    if np.any(winding_numbers(V, F, sample) < -0.5):
+        return (f"the cage encloses none of the {n} points: it is inside out around them "
+                "(part of it was pushed through the rest); move those faces back so the cage "
+                "does not cross itself, and bind again")
+    crossing = crossing_edges(V, F)
+    if len(crossing):
+        i, j = (int(v) for v in crossing[0])
+        return (f"the cage encloses none of the {n} points: it intersects itself "
+                f"({len(crossing)} of its edges pass through its faces, e.g. the edge between "
+                f"cage vertices {i} and {j}); move the crossing faces back so the cage does "
+                "not cross itself and wraps the mesh, and bind again")
+    return (f"the cage encloses none of the {n} points; move or enlarge the cage around the "
+            "mesh and bind again")
 
 
 def _unit_frame(V):
@@ -337,7 +419,13 @@ class CagePlan:
                 f"strengths {sorted(strengths)} apply to method 'logexp' only; this binding "
                 f"uses '{self.method}'"
             )
-        return self._evaluate(V, strengths)
+        with np.errstate(over="ignore", invalid="ignore"):
+            X = self._evaluate(V, strengths)
+        what = ("strengths " + ", ".join(f"{k} {float(np.max(v)):g}"
+                                         for k, v in sorted(strengths.items()))
+                if strengths else "this cage pose")
+        return _checks.finite_result(X, what, "use smaller strengths, or move the cage "
+                                     "nearer its rest shape")
 
     def reset_tracking(self):
         """Forget what earlier ``evaluate`` calls tracked (the log-exp rotation branches): the
@@ -459,7 +547,7 @@ class LogExpPlan(CagePlan):
         arr = np.asarray(value, dtype=np.float64)
         if arr.ndim == 0:
             if not np.isfinite(arr) or arr < 0:
-                raise ValueError(f"{name}: expected a strength >= 0, got {value!r}")
+                raise ValueError(f"{name}: expected a strength >= 0, got {float(arr):g}")
             return float(arr), None
         if arr.ndim != 1 or len(arr) not in (self.n_cage_vertices, self.n_cage_faces):
             raise ValueError(
@@ -690,10 +778,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
 
     n_out = int(np.count_nonzero(~inside))
     if n_out == n:
-        raise ValueError(
-            f"the cage encloses none of the {n} points; move or enlarge the cage around the "
-            "mesh and bind again"
-        )
+        raise ValueError(_none_enclosed(V, F, X))
     if n_out:
         notes.append(outside_warning(method, n_out, n))
     return _PLANS[method](X.copy(), V.copy(), F, inside, on_cage, notes, **weights)

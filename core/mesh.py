@@ -31,6 +31,26 @@ def check(V, F):
     return V, F
 
 
+# Coordinates this large are Blender's stand-in for infinity (a float property set to inf is
+# stored as the largest float32, 3.4e38); no mesh a tool can deform reaches them.
+FAR = 1e30
+
+
+def check_positions(X, what):
+    """``X`` (n, 3) as float64, or ValueError naming the first vertex at an infinite, NaN or
+    astronomically far (>= ``FAR``) position, and ``what`` holds it (e.g. 'the shape key
+    "Basis"')."""
+    X = np.asarray(X, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        bad = ~np.all(np.isfinite(X) & (np.abs(X) < FAR), axis=-1)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        coords = ", ".join(f"{float(c):.3g}" for c in X[i])
+        raise ValueError(f"Vertex {i} of {what} is at an infinite or undefined position "
+                         f"({coords}): move it back to a real position, or delete it")
+    return X
+
+
 def _edges(V, F):
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     return p0, p1 - p0, p2 - p0

@@ -688,8 +688,10 @@ class MorphPlan:
         def lerp(idx):  # the straight path, only where it is needed
             return (1.0 - t) * self.source[idx] + t * self.target[idx]
 
-        rhs = self._kernel.rhs(t)
-        return rb.positions(rhs, t, lerp(rb.anchors), targets, lerp(rb.loose))
+        with np.errstate(over="ignore", invalid="ignore"):
+            rhs = self._kernel.rhs(t)
+            X = rb.positions(rhs, t, lerp(rb.anchors), targets, lerp(rb.loose))
+        return _checks.finite_result(X, f"factor {t:g}")
 
 
 def bind(source, target, faces, *, interpolation="logexp", area_weighting=True,
@@ -770,14 +772,19 @@ class BlendPlan:
         if w.ndim != 1:
             raise ValueError(f"weights: expected shape ({len(self.keys)},), got {w.shape}")
         rb = self._rebuild
-        rhs = self._kernel.rhs(w)
+        with np.errstate(over="ignore", invalid="ignore"):
+            rhs = self._kernel.rhs(w)
 
         def lerp(idx):  # the linear blend, only where it is needed
             return self.basis[idx] + np.tensordot(w, self.keys[:, idx] - self.basis[idx],
                                                   axes=1)
 
-        targets = self._c_basis + np.tensordot(w, self._c_keys - self._c_basis[None], axes=1)
-        return rb.positions(rhs, 0.0, lerp(rb.anchors), targets, lerp(rb.loose))
+        with np.errstate(over="ignore", invalid="ignore"):
+            targets = self._c_basis + np.tensordot(w, self._c_keys - self._c_basis[None],
+                                                   axes=1)
+            X = rb.positions(rhs, 0.0, lerp(rb.anchors), targets, lerp(rb.loose))
+        return _checks.finite_result(
+            X, "weights " + ", ".join(f"{float(v):g}" for v in w))
 
     def face_maps(self, weights):
         """Per-face maps ``A_f(w)``, (m, 3, 3), in float64 straight from their definition:

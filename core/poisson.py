@@ -37,8 +37,9 @@ BLENDS = ("logexp", "linear")
 MODES = ("arap", "harmonic")
 ORDERS = (1, 2)
 # ARAP refinement defaults: iterations per live update, and when a final solve has converged:
-# no vertex moved by more than this fraction of the rest bounding-box diagonal in the last
-# iteration (measured on the ../shared/data creatures: from about 30 iterations on, median
+# no vertex moved by more than this fraction of the rest mesh's size (twice the largest distance
+# from its centroid: the bounding-box diagonal for a box, but unchanged by a rotation, so a turned
+# copy of a mesh stops at the same iteration) in the last iteration (measured on the ../shared/data creatures: from about 30 iterations on, median
 # stretch and volume stay within a few percent of libigl's ARAP after 30 iterations).
 LIVE_ITERATIONS = 4
 TOLERANCE = 1e-4
@@ -76,7 +77,7 @@ def bind(vertices, faces, anchor, handles, *, order=1, blend="logexp", mode="ara
         ``"harmonic"``: the handle transforms spread smoothly by the weights (a stylised bend)
     live_iterations : ARAP iterations of a live update, ``evaluate(..., iterations=
         plan.live_iterations)``; a final solve (``iterations=None``) iterates until no vertex
-        moves by more than ``tolerance`` times the bounding-box diagonal, at most
+        moves by more than ``tolerance`` times the mesh's size, at most
         ``max_iterations`` times
     backend : factorisation of the Dirichlet system, passed to ``solve.DirichletSolver``
         (``"auto"``: Cholesky when cholespy is installed, SuperLU otherwise)
@@ -184,7 +185,7 @@ class PoissonPlan:
         # needs them (a third of a 100k bind).
         self._arap_field, self._local_global = field, None
         self._laplacian = field.laplacian.tocsr()
-        self._size = float(np.linalg.norm(np.ptp(V, axis=0))) if n else 0.0
+        self._size = 2.0 * float(np.linalg.norm(V - V.mean(axis=0), axis=1).max()) if n else 0.0
         self._rotations = None  # (3, 3, n) vertex rotations and (n, 3) field rotation vectors
         self._field_rotations = None  # of the last ARAP solve, for rotation_vectors()
 
@@ -326,7 +327,7 @@ class PoissonPlan:
             so a handle at 270 deg is not read as -90 deg. Pass ``handle_logs`` of the previous
             frame, or the unwrapped rotation channels of an animation, to keep whole turns.
         iterations : int or None, ARAP mode only. None (final quality): iterate until no
-            vertex moves by more than ``tolerance`` times the bounding-box diagonal, at most
+            vertex moves by more than ``tolerance`` times the mesh's size, at most
             ``max_iterations`` times; an int: exactly that many iterations (a live update
             passes ``live_iterations``; 0 gives the log-exp solution the iteration starts
             from).
@@ -388,7 +389,7 @@ class PoissonPlan:
             best, R = energy, R_x
             image = self._solver.solve(system.right_hand_side(R), values, overwrite_rhs=True)
             done += 1
-            step = float(np.abs(image - x).max(initial=0.0))
+            step = float(np.sqrt(np.square(image - x).sum(axis=1).max(initial=0.0)))
             if iterations is None and step <= step_tol:
                 x, converged = image, True
                 break

@@ -43,3 +43,14 @@ def decompose_spectral(A):
     U[flip, :, -1] *= -1.0
     sigma[flip, -1] *= -1.0
     return U @ Vt, sigma, np.swapaxes(Vt, -1, -2)
+
+
+def stretch(A):
+    """The symmetric positive-definite factor ``sqrt(A^T A)`` of linear maps ``A = Q S``
+    (``Q`` orthogonal, a mirror or not): what ``A`` does to lengths and angles.
+
+    A (..., n, n), n in 2..4 -> (..., n, n). Singular ``A`` gives a singular factor.
+    """
+    _, sigma, V = decompose_spectral(A)
+    S = (V * np.abs(sigma)[..., None, :]) @ np.swapaxes(V, -1, -2)
+    return 0.5 * (S + np.swapaxes(S, -1, -2))

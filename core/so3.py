@@ -49,7 +49,8 @@ def _check_rotation(R, name="R", tol=1e-6):
     if np.any(det <= 0):
         idx = np.argwhere(np.atleast_1d(det <= 0))[0]
         raise ValueError(
-            f"{name}: not a rotation (det <= 0 at index {tuple(idx)}); a reflection has no "
+            f"{name}: not a rotation (det <= 0 at {_checks.place(idx, len(idx), ())}); a "
+            "reflection has no "
             "rotation vector: remove the mirror (negative scale) first"
         )
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(initial=0.0)

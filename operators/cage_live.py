@@ -9,11 +9,23 @@ from the rest cage saved at Bind.
 import numpy as np
 
 from ..core import cage as cage_core
+from ..core import mesh as mesh_core
 from . import bridge, live
 
 RESULT_KEY = "LogExp Cage"
 METHOD = {"MVC": "mvc", "GREEN": "green", "LOGEXP": "logexp"}
 STRENGTHS = ("rotation", "scale", "stretch")
+
+
+def world_frame(obj):
+    """The (3, 3) map from ``obj``'s local space to the space the cage binds and evaluates
+    in: the object's world shape (``bridge.world_stretch``). Green and log-exp measure
+    lengths and angles, and mean value weights are invariant under similarities only (they
+    reproduce a rigid or affine motion of the cage, but not a single moved cage vertex, under
+    a non-uniform scale), so an unapplied scale of the object or a parent would otherwise
+    deform it unlike the same mesh with its scale applied. The plan keeps the frame of Bind
+    (saved with the file); a later change of scale is reported (``check_world_stretch``)."""
+    return bridge.world_stretch(obj)
 
 
 def current_cage(obj, depsgraph=None):
@@ -32,6 +44,7 @@ class CageRuntime(live.Runtime):
     def __init__(self):
         super().__init__()
         self._rest_cages = {}  # Object.name_full -> (rest cage vertices, faces) of the Bind
+        self._frames = {}  # Object.name_full -> the world_frame the plan was built in
 
     def check_object(self, obj):
         super().check_object(obj)
@@ -54,16 +67,21 @@ class CageRuntime(live.Runtime):
         s = obj.logexp_cage
         return (s.cage.name if s.cage else "", s.method, bridge.vertex_count(obj))
 
-    def build_plan(self, obj, rest_cage=None, progress=None):
-        """Bind the mesh to the cage as it is now (or to a given rest cage); the rest cage is
-        kept for the frames to come."""
+    def build_plan(self, obj, rest_cage=None, progress=None, frame=None):
+        """Bind the mesh to the cage as it is now (or to a given rest cage, in a given
+        ``world_frame``); the rest cage and frame are kept for the frames to come."""
         self.check_object(obj)
         s = obj.logexp_cage
         rest_cage = rest_cage if rest_cage is not None else current_cage(obj)
-        binding = cage_core.bind(bridge.rest_positions(obj), *rest_cage,
+        frame = world_frame(obj) if frame is None else frame
+        V_rest, F_rest = rest_cage
+        rest = live.checked_positions(obj, bridge.rest_positions(obj))
+        V_rest = mesh_core.check_positions(V_rest, f'the cage "{s.cage.name}"')
+        binding = cage_core.bind(rest @ frame, V_rest @ frame, F_rest,
                                  method=METHOD[s.method],
                                  **({"progress": progress} if progress is not None else {}))
         self._rest_cages[obj.name_full] = rest_cage
+        self._frames[obj.name_full] = frame
         return binding
 
     def on_bind(self, obj, binding):
@@ -73,6 +91,7 @@ class CageRuntime(live.Runtime):
         V, F = self._rest_cages[obj.name_full]
         s["rest_cage"] = np.asarray(V, dtype=np.float64).reshape(-1).tolist()
         s["rest_faces"] = np.asarray(F, dtype=np.int64).reshape(-1).tolist()
+        s["bind_frame"] = np.asarray(self._frames[obj.name_full]).reshape(-1).tolist()
 
     def rebuild(self, obj):
         s = obj.logexp_cage
@@ -82,7 +101,10 @@ class CageRuntime(live.Runtime):
                 raise ValueError("The rest cage of this binding is missing: press Bind again")
             rest = (np.array(s["rest_cage"], dtype=np.float64).reshape(-1, 3),
                     np.array(s["rest_faces"], dtype=np.int64).reshape(-1, 3))
-        return self.build_plan(obj, rest)
+        frame = self._frames.get(obj.name_full)
+        if frame is None and "bind_frame" in s:
+            frame = np.array(s["bind_frame"], dtype=np.float64).reshape(3, 3)
+        return self.build_plan(obj, rest, frame=frame)
 
     def strengths(self, obj, n_cage):
         """Per-cage-vertex strengths of rotation, scale and stretch: the slider value inside
@@ -120,9 +142,13 @@ class CageRuntime(live.Runtime):
         if len(F_cage) != len(rest_faces) or not np.array_equal(F_cage, rest_faces):
             raise ValueError(f'The cage "{obj.logexp_cage.cage.name}" changed its topology '
                              "since Bind: press Bind again")
+        frame = self._frames[obj.name_full]
+        bridge.check_world_stretch(obj, frame)
         if method == "LOGEXP":
-            return binding.evaluate(V_cage, **dict(strength))
-        return binding.evaluate(V_cage)
+            X = binding.evaluate(V_cage @ frame, **dict(strength))
+        else:
+            X = binding.evaluate(V_cage @ frame)
+        return X @ np.linalg.inv(frame)
 
     def note(self, obj):
         return "; ".join(getattr(self.get_plan(obj), "last_warnings", None) or [])

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from ..core import inbetween as path_core
-from ..core import poisson
+from ..core import poisson, polar
 from . import bridge, live
 
 RESULT_KEY = "LogExp Edit"
@@ -30,6 +30,19 @@ _EULER_STEP = math.radians(60.0)  # channel samples closer than 180 deg: no bran
 
 def _matrix(values):
     return np.array(values, dtype=np.float64).reshape(4, 4)
+
+
+def _check_control_scale(handle, matrix, at_bind=False):
+    """ValueError naming the handle's control when ``matrix`` (its world matrix now, or at
+    Bind) scales some axis to zero: a handle transform must be invertible."""
+    sigma = np.linalg.svd(matrix[:3, :3], compute_uv=False)
+    if sigma[0] == 0.0 or sigma[-1] <= 1e-9 * sigma[0]:
+        name = handle.control.name if handle.control is not None else "?"
+        when = "had a zero scale at Bind" if at_bind else "has a zero scale"
+        fix = "give it a non-zero scale and press Bind again" if at_bind \
+            else "give it a non-zero scale"
+        raise ValueError(f'The control "{name}" of handle "{handle.vertex_group}" {when} on '
+                         f"an axis, so its motion cannot be followed: {fix}")
 
 
 class EditRuntime(live.Runtime):
@@ -47,6 +60,7 @@ class EditRuntime(live.Runtime):
         self._quality = {}
         self._settling = set()
         self._settle_callback = self._settle  # one object, so a timer can be moved on
+        self._frames = {}  # Object.name_full -> the world stretch the plan was built in
 
     def plan_key(self, obj):
         s = obj.logexp_edit
@@ -71,6 +85,8 @@ class EditRuntime(live.Runtime):
                                  "control")
         if len(set(names)) != len(names):
             raise ValueError("A vertex group is used by two handles: give each handle its own")
+        for h in s.handles:
+            _check_control_scale(h, bridge.world_matrix(h.control))
         anchor = (bridge.vertex_group_indices(obj, s.anchor_group) if s.anchor_group
                   else np.zeros(0, dtype=np.int64))
         if s.anchor_group and anchor.size == 0:
@@ -85,9 +101,17 @@ class EditRuntime(live.Runtime):
         faces = bridge.triangles(obj.data)
         if len(faces) == 0:
             raise ValueError(f'"{obj.name}" has no faces to edit')
-        return poisson.bind(bridge.rest_positions(obj), faces, anchor, handles,
+        # Bound in the mesh's world shape (the Poisson and ARAP solves measure lengths and
+        # angles), so an unapplied scale edits it as the mesh with its scale applied: the
+        # shape at Bind (saved with the file as bind_matrix) when rebuilt after a load.
+        frame = bridge.world_stretch(obj) if not s.bound else polar.stretch(
+            _matrix(s.bind_matrix)[:3, :3])
+        rest = live.checked_positions(obj, bridge.rest_positions(obj))
+        plan = poisson.bind(rest @ frame, faces, anchor, handles,
                             order=int(s.order), blend=BLEND[s.blend], mode=MODE[s.mode],
                             live_iterations=s.live_iterations)
+        self._frames[obj.name_full] = frame
+        return plan
 
     def on_bind(self, obj, plan):
         """Save where the mesh and every control are now: handle motion counts from here."""
@@ -98,29 +122,34 @@ class EditRuntime(live.Runtime):
             h.bind_euler = bridge.rotation_euler(h.control)
         self.restart(obj, plan)
 
-    def handle_transforms(self, obj):
-        """(h, 4, 4) transforms of the handles in the mesh's space, and their rotation
-        references."""
+    def handle_transforms(self, obj, frame=None):
+        """(h, 4, 4) transforms of the handles in the plan's space (the mesh's space mapped
+        by ``frame``, (3, 3), default the identity), and their rotation references."""
         s = obj.logexp_edit
         W_bind = _matrix(s.bind_matrix)
-        to_mesh = np.linalg.inv(bridge.world_matrix(obj))
+        F = np.eye(4)
+        if frame is not None:
+            F[:3, :3] = frame
+        to_mesh = F @ np.linalg.inv(bridge.world_matrix(obj))
         transforms, references = [], []
         for h in s.handles:
             if not bridge.exists(h.control):
                 raise ValueError(f'The control object of handle "{h.vertex_group}" was '
                                  "deleted: pick another control, or Unbind")
-            T = to_mesh @ bridge.world_matrix(h.control) @ np.linalg.inv(
-                _matrix(h.bind_matrix)) @ W_bind
+            C_now, C_bind = bridge.world_matrix(h.control), _matrix(h.bind_matrix)
+            _check_control_scale(h, C_bind, at_bind=True)
+            _check_control_scale(h, C_now)
+            T = to_mesh @ C_now @ np.linalg.inv(C_bind) @ W_bind @ np.linalg.inv(F)
             transforms.append(T)
-            references.append(self._channel_reference(obj, h)
+            references.append(self._channel_reference(obj, h, F)
                               if bridge.rotates_in_euler(h.control)
                               else np.array(h.last_log, dtype=np.float64))
         return np.array(transforms), np.array(references)
 
     @staticmethod
-    def _channel_reference(obj, handle):
+    def _channel_reference(obj, handle, frame=np.eye(4)):
         """Rotation vector of the handle's turn as its Euler channels tell it (whole turns
-        kept), expressed in the mesh's space."""
+        kept), expressed in the mesh's space mapped by ``frame`` (4, 4)."""
         control = handle.control
         start = np.array(handle.bind_euler, dtype=np.float64)
         end = np.array(bridge.rotation_euler(control), dtype=np.float64)
@@ -131,7 +160,7 @@ class EditRuntime(live.Runtime):
         # Channel rotations act in the control's parent frame: R_bind^T R_now in body terms,
         # i.e. R_bind body in the parent frame; carry that into world and then mesh space.
         parent = bridge.world_matrix(control) @ np.linalg.inv(bridge.basis_matrix(control))
-        to_mesh = np.linalg.inv(bridge.world_matrix(obj)) @ parent
+        to_mesh = frame @ np.linalg.inv(bridge.world_matrix(obj)) @ parent
         R_frame = path_core.split(to_mesh)[0] if np.linalg.det(to_mesh[:3, :3]) > 0 \
             else np.eye(3)
         return R_frame @ (rotations[0] @ body)
@@ -150,9 +179,12 @@ class EditRuntime(live.Runtime):
         plan.blend = BLEND[s.blend]
         plan.mode = MODE[s.mode]
         plan.live_iterations = s.live_iterations
-        transforms, references = self.handle_transforms(obj)
+        frame = self._frames[obj.name_full]
+        bridge.check_world_stretch(obj, frame)
+        transforms, references = self.handle_transforms(obj, frame)
         X = plan.evaluate(transforms, rotation_reference=references,
                           iterations=plan.live_iterations if live_quality else None)
+        X = X @ np.linalg.inv(frame)
         for h, log in zip(s.handles, plan.handle_logs):
             h.last_log = tuple(float(v) for v in log)
         self._quality[obj.name_full] = self._describe(plan, live_quality)

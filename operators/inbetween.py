@@ -41,11 +41,11 @@ class InbetweenOptions:
     Blender registers its annotations with each class that inherits it)."""
 
     frame_start: IntProperty(name="Start Frame", description="Frame of the first key",
-                             default=1)
+                             default=1, min=-1048574, max=1048574)
     frame_end: IntProperty(name="End Frame", description="Frame of the second key",
-                           default=25)
+                           default=25, min=-1048574, max=1048574)
     step: IntProperty(name="Step", description="Insert a key every this many frames",
-                      default=2, min=1)
+                      default=2, min=1, max=10000, soft_max=24)
     method: EnumProperty(name="Path", items=METHOD_ITEMS, default="SCREW",
                          description="How the transform moves between the keys")
     timing: EnumProperty(name="Timing", items=TIMING_ITEMS, default="LINEAR",

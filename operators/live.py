@@ -18,6 +18,7 @@ import bpy
 import numpy as np
 from bpy.app.handlers import persistent
 
+from ..core import mesh as mesh_core
 from . import bridge
 
 _tools = []
@@ -139,6 +140,15 @@ def on_setting_changed(settings, context):
     for tool in _tools:
         if tool.attr == attr and tool.settings(obj).bound:
             tool.apply(obj)
+
+
+def checked_positions(obj, positions, key=None):
+    """``positions`` of ``obj``, refused (ValueError naming the vertex and the shape key) when
+    one is at an infinite or undefined position. ``key``: the shape key they were read from;
+    None for the basis a tool starts from (``bridge.rest_positions``)."""
+    key = key or bridge.reference_key_name(obj)
+    what = f'the shape key "{key}" of "{obj.name}"' if key else f'the mesh "{obj.name}"'
+    return mesh_core.check_positions(positions, what)
 
 
 def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path, tool):

@@ -83,13 +83,15 @@ class MorphRuntime(live.Runtime):
         faces = bridge.triangles(obj.data)
         if len(faces) == 0:
             raise ValueError(f'"{obj.name}" has no faces to morph')
+        def positions(name):
+            return live.checked_positions(obj, bridge.key_positions(obj, name), name)
+
         if settings.mode == "BLEND":
-            basis = bridge.key_positions(obj, bridge.reference_key_name(obj))
-            keys = [bridge.key_positions(obj, name) for name in names]
+            basis = positions(bridge.reference_key_name(obj))
+            keys = [positions(name) for name in names]
             return morph_core.bind_blend(basis, keys, faces,
                                          area_weighting=settings.area_weighting)
-        source = bridge.key_positions(obj, names[0])
-        target = bridge.key_positions(obj, names[1])
+        source, target = positions(names[0]), positions(names[1])
         constraints = [self._constraint(obj, item, source, target)
                        for item in settings.constraints]
         return morph_core.bind(

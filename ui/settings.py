@@ -9,6 +9,14 @@ from ..operators.live import on_setting_changed
 from . import preferences
 from .preferences import CAGE_METHODS, EDIT_ORDERS, MORPH_INTERPOLATIONS
 
+# Ranges. A factor or weight is soft-limited to 0..1 (the keys themselves) and hard-limited to
+# +-FACTOR_LIMIT: extrapolating further raises the target's stretch to powers no mesh needs
+# (a 5x stretch at factor 10 is 10 million times longer) and, far enough, beyond floats.
+FACTOR_LIMIT = 10.0
+STRENGTH_LIMIT = 10.0  # cage strengths: how many times the cage's rotation/scale/stretch
+FRAME_LIMIT = 1048574  # Blender's last frame (MAXFRAME)
+TURNS_LIMIT = 20
+
 
 def _preferred(prop, preference, items, **kw):
     """An enum setting whose default is the add-on preference ``preference``."""
@@ -21,8 +29,10 @@ class _BoundTool:
     saved with the file so a tool resumes after reload (a mixin: Blender registers its
     annotations with each PropertyGroup that inherits it)."""
 
-    frame_start: IntProperty(name="Start", default=1, description="First frame to bake")
-    frame_end: IntProperty(name="End", default=48, description="Last frame to bake")
+    frame_start: IntProperty(name="Start", default=1, min=-FRAME_LIMIT, max=FRAME_LIMIT,
+                             description="First frame to bake")
+    frame_end: IntProperty(name="End", default=48, min=-FRAME_LIMIT, max=FRAME_LIMIT,
+                           description="Last frame to bake")
     cache_path: StringProperty(name="Cache File", subtype="FILE_PATH", default="",
                                options={"PATH_SUPPORTS_BLEND_RELATIVE"},
                                description="Point cache (.pc2) written by Bake Point Cache; empty: "
@@ -53,13 +63,15 @@ class LOGEXP_PG_morph_constraint(bpy.types.PropertyGroup):
                            "source to their target position")
     hard: BoolProperty(name="Exact", default=True,
                        description="Follow the curve exactly; off follows it with a weight")
-    weight: FloatProperty(name="Weight", default=10.0, min=1e-6, soft_max=1000.0,
+    weight: FloatProperty(name="Weight", default=10.0, min=1e-6, max=1e6, soft_min=0.1,
+                          soft_max=1000.0,
                           description="How strongly a soft constraint pulls to its curve")
 
 
 class LOGEXP_PG_blend_key(bpy.types.PropertyGroup):
     key: StringProperty(name="Shape Key", description="Shape key blended relative to the basis")
     weight: FloatProperty(name="Weight", default=0.0, soft_min=0.0, soft_max=1.0,
+                          min=-FACTOR_LIMIT, max=FACTOR_LIMIT, subtype="FACTOR",
                           update=on_setting_changed,
                           description="Weight of this key in the rotation-aware blend")
 
@@ -76,15 +88,17 @@ class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
     area_weighting: BoolProperty(name="Area Weighting", default=True,
                                  description="Weigh faces by their area in the solve")
     turns: IntProperty(name="Extra Turns", default=0, soft_min=-3, soft_max=3,
+                       min=-TURNS_LIMIT, max=TURNS_LIMIT,
                        description="Whole turns added to the least rotation the keys allow")
     factor: FloatProperty(name="Factor", default=0.0, soft_min=0.0, soft_max=1.0,
+                          min=-FACTOR_LIMIT, max=FACTOR_LIMIT, subtype="FACTOR",
                           update=on_setting_changed,
                           description="0 is the source, 1 the target; outside extrapolates. "
                           "Keyframe it to animate the morph")
     constraints: CollectionProperty(type=LOGEXP_PG_morph_constraint)
-    constraint_index: IntProperty(default=0)
+    constraint_index: IntProperty(default=0, min=0)
     blend_keys: CollectionProperty(type=LOGEXP_PG_blend_key)
-    blend_index: IntProperty(default=0)
+    blend_index: IntProperty(default=0, min=0)
     inbetweens: IntProperty(name="In-betweens", default=3, min=1, max=64,
                             description="Number of in-between shape keys to bake")
     muted: StringProperty(default="", description="Keys muted at Bind, restored at Unbind")
@@ -99,15 +113,16 @@ class LOGEXP_PG_edit_handle(bpy.types.PropertyGroup):
     control: PointerProperty(name="Control", type=bpy.types.Object, poll=_not_self,
                              description="Object whose motion since Bind moves the handle")
     bind_matrix: FloatVectorProperty(size=16, options={"HIDDEN"})
-    bind_euler: FloatVectorProperty(size=3, options={"HIDDEN"})
-    last_log: FloatVectorProperty(size=3, options={"HIDDEN"},
+    bind_euler: FloatVectorProperty(size=3, subtype="EULER", unit="ROTATION",
+                                    options={"HIDDEN"})
+    last_log: FloatVectorProperty(size=3, unit="ROTATION", options={"HIDDEN"},
                                   description="Rotation vector of the last solve (continuity)")
 
 
 class LOGEXP_PG_edit(_BoundTool, bpy.types.PropertyGroup):
     anchor_group: StringProperty(name="Anchor", description="Vertices that stay at rest")
     handles: CollectionProperty(type=LOGEXP_PG_edit_handle)
-    handle_index: IntProperty(default=0)
+    handle_index: IntProperty(default=0, min=0)
     order: _preferred("order", "edit_order", EDIT_ORDERS, name="Falloff")
     blend: EnumProperty(name="Blend", default="LOGEXP", update=on_setting_changed,
                         items=[
@@ -122,7 +137,8 @@ class LOGEXP_PG_edit(_BoundTool, bpy.types.PropertyGroup):
          "mesh by the falloff weights: a stylised, even bend"),
     ])
     live_iterations: IntProperty(
-        name="Live Iterations", default=4, min=0, soft_max=20, update=on_setting_changed,
+        name="Live Iterations", default=4, min=0, max=200, soft_max=20,
+        update=on_setting_changed,
         description="ARAP iterations per viewport update while a control moves; Bake, Apply "
         "and a control coming to rest iterate until the result has converged")
     bind_matrix: FloatVectorProperty(size=16, options={"HIDDEN"})
@@ -133,8 +149,8 @@ def _cage_poll(self, obj):
 
 
 def _strength(name, what):
-    return FloatProperty(name=name, default=1.0, min=0.0, soft_max=2.0,
-                         update=on_setting_changed,
+    return FloatProperty(name=name, default=1.0, min=0.0, soft_max=2.0, max=STRENGTH_LIMIT,
+                         subtype="FACTOR", update=on_setting_changed,
                          description=f"How much of the cage's {what} reaches the mesh (1: all, "
                          "0: none); inside the vertex group below when one is set")
 

@@ -28,8 +28,10 @@ from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evalua
                    polygon_count, set_face_colors, set_vertex_positions, topology_signature,
                    topology_text, triangle_polygons, triangles, vertex_count,
                    vertex_positions)
-from .objects import (EULER_MODES, add_mesh_object, basis_matrix, euler_matrices, exists,
+from .objects import (EULER_MODES, add_mesh_object, basis_matrix, check_world_stretch,
+                      euler_matrices, exists,
                       is_linked, make_active, object_named, rotates_in_euler, rotation_euler,
-                      select_only, select_pose_bone, world_matrix)
+                      select_only, select_pose_bone, world_matrix,
+                      world_stretch)
 from .scene import (call_later, changed_objects, is_rendering, kept_frame,
                     lock_interface_for_render, mesh_objects, set_frame, set_frame_range)

@@ -4,12 +4,39 @@ objects."""
 import bpy
 import numpy as np
 
+from ...core import polar
+
 EULER_MODES = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}
 
 
 def world_matrix(obj):
     """The object's world matrix, ``(4, 4)`` float64."""
     return np.array(obj.matrix_world, dtype=np.float64)
+
+
+def world_stretch(obj):
+    """What the object's world matrix does to lengths and angles: the symmetric factor
+    ``S`` of its 3x3 part ``Q S`` (``Q`` a rotation or a mirror), ``(3, 3)`` float64.
+
+    Tools whose result depends on lengths and angles (not only on affine combinations) bind
+    and evaluate on ``positions @ S`` (the world shape up to a rigid motion), so an unapplied
+    scale of the object or its parents deforms it like the same mesh with its scale applied.
+    Raises ValueError for a zero scale."""
+    S = polar.stretch(world_matrix(obj)[:3, :3])
+    sigma = np.linalg.eigvalsh(S)
+    if sigma[0] <= 1e-12 * max(sigma[-1], 1e-300):
+        raise ValueError(f'"{obj.name}" (or a parent) has a zero scale on an axis: give it a '
+                         "non-zero scale")
+    return S
+
+
+def check_world_stretch(obj, bound):
+    """ValueError when the object's world shape (``world_stretch``) is no longer ``bound``,
+    the one a tool bound it in: its scale, or a parent's, changed since Bind."""
+    now = world_stretch(obj)
+    if np.abs(now - bound).max() > 1e-9 * np.abs(bound).max():
+        raise ValueError(f'The scale of "{obj.name}" (or of a parent) changed since Bind: set '
+                         "it back, or press Bind again")
 
 
 def basis_matrix(target):
