@@ -3,9 +3,10 @@ compute through ``core``; ``live`` drives the bound tools on frame changes."""
 
 import bpy
 
-from . import cage, cage_live, edit, edit_live, inbetween, live, morph, morph_live
+from . import cage, cage_live, common, edit, edit_live, inbetween, live, morph, morph_live
 
-classes = inbetween.classes + morph.classes + edit.classes + cage.classes
+classes = (inbetween.classes + morph.classes + edit.classes + cage.classes
+           + common.classes)
 runtimes = (morph_live.runtime, edit_live.runtime, cage_live.runtime)
 
 

@@ -9,7 +9,7 @@ from the rest cage saved at Bind.
 import numpy as np
 
 from ..core import cage as cage_core
-from . import bridge, live
+from . import bridge, live, plans
 
 RESULT_KEY = "LogExp Cage"
 METHOD = {"MVC": "mvc", "GREEN": "green", "LOGEXP": "logexp"}
@@ -65,6 +65,10 @@ class CageRuntime(live.Runtime):
                                  **({"progress": progress} if progress is not None else {}))
         self._rest_cages[obj.name_full] = rest_cage
         return binding
+
+    def fingerprint_parts(self, obj):
+        """The topology and the basis (the rest cage is saved with the binding)."""
+        return super().fingerprint_parts(obj) + [plans.basis_part(obj)]
 
     def on_bind(self, obj, binding):
         s = obj.logexp_cage
@@ -125,7 +129,7 @@ class CageRuntime(live.Runtime):
         return binding.evaluate(V_cage)
 
     def note(self, obj):
-        return "; ".join(getattr(self.get_plan(obj), "last_warnings", None) or [])
+        return "; ".join(getattr(self.cached(obj), "last_warnings", None) or [])
 
     def restart(self, obj, binding):
         binding.reset_tracking()

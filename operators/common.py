@@ -10,6 +10,8 @@ its ``runtime`` (or list) in class attributes, e.g.::
         runtime = edit_live.runtime
 """
 
+import bpy
+
 from . import bridge, live
 
 
@@ -211,3 +213,34 @@ class ListRemove(_ListOperator):
         items.remove(getattr(s, self.index))
         setattr(s, self.index, max(0, getattr(s, self.index) - 1))
         return {"FINISHED"}
+
+
+class LOGEXP_OT_make_single_user(OnActiveMesh, bpy.types.Operator):
+    """Give the active object its own copy of the mesh it shares with other objects (a
+    linked duplicate), shape keys included, so a LogExp tool can bind it; the other objects
+    keep the mesh. The same as Object > Relations > Make Single User > Object & Data for this
+    object"""
+
+    bl_idname = "logexp.make_single_user"
+    bl_label = "Make Single User"
+
+    @classmethod
+    def poll(cls, context):
+        obj = active_mesh(cls, context)
+        if obj is not None and bridge.mesh_users(obj) < 2:
+            cls.poll_message_set("The mesh of the active object is its own already")
+            return False
+        return obj is not None
+
+    def execute(self, context):
+        obj = context.active_object
+        if bridge.is_linked(obj):
+            return cancel(self, ValueError(f'"{obj.name}" is linked from a library'))
+        bridge.make_single_user(obj)
+        for tool in live.tools():
+            tool.forget(obj)
+        self.report({"INFO"}, f'"{obj.name}" has its own mesh "{obj.data.name}" now')
+        return {"FINISHED"}
+
+
+classes = (LOGEXP_OT_make_single_user,)

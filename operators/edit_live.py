@@ -19,7 +19,7 @@ import numpy as np
 
 from ..core import inbetween as path_core
 from ..core import poisson
-from . import bridge, live
+from . import bridge, live, plans
 
 RESULT_KEY = "LogExp Edit"
 BLEND = {"LOGEXP": "logexp", "LINEAR": "linear"}
@@ -88,6 +88,16 @@ class EditRuntime(live.Runtime):
         return poisson.bind(bridge.rest_positions(obj), faces, anchor, handles,
                             order=int(s.order), blend=BLEND[s.blend], mode=MODE[s.mode],
                             live_iterations=s.live_iterations)
+
+    def fingerprint_parts(self, obj):
+        """The topology, the basis, and the anchor and handle groups."""
+        s = obj.logexp_edit
+        groups = [s.anchor_group] if s.anchor_group else []
+        groups += [h.vertex_group for h in s.handles if h.vertex_group]
+        parts = super().fingerprint_parts(obj) + [plans.basis_part(obj)]
+        for group in groups:
+            parts += plans.group_parts(obj, group)
+        return parts
 
     def on_bind(self, obj, plan):
         """Save where the mesh and every control are now: handle motion counts from here."""
@@ -176,8 +186,7 @@ class EditRuntime(live.Runtime):
                 continue
             try:
                 if live.same_as_last(self.tool, obj, self.inputs(obj)):
-                    key = obj.logexp_edit.result_key or self.result_name
-                    bridge.write_key(obj, key, self.evaluate(obj))
+                    self.write(obj, self.evaluate(obj))
             except ValueError as err:
                 self.set_status(obj, str(err))
         return None  # once

@@ -18,7 +18,7 @@ import bpy
 import numpy as np
 from bpy.app.handlers import persistent
 
-from . import bridge
+from . import bridge, plans
 
 _tools = []
 _busy = False
@@ -58,6 +58,17 @@ def _equal(a, b):
     return a == b
 
 
+def tools():
+    """The runtimes the handlers drive."""
+    return list(_tools)
+
+
+def result_keys(obj):
+    """Names of the result keys the tools bound on ``obj`` made (theirs, not the user's)."""
+    return {tool.settings(obj).result_key for tool in _tools
+            if tool.settings(obj).bound and tool.settings(obj).result_key}
+
+
 def _run(tool, obj):
     global _busy
     if _busy:
@@ -74,6 +85,7 @@ def on_frame_change(scene, depsgraph=None):
     for tool in _tools:
         for obj in tool.bound_objects(scene):
             _run(tool, obj)
+        tool.frame_written()
 
 
 @persistent
@@ -85,6 +97,8 @@ def on_depsgraph_update(scene, depsgraph):
         return
     for tool in _tools:
         for obj in tool.bound_objects(scene):
+            if obj.name in changed:
+                tool.data_changed(obj)
             if tool.watched(obj) & changed:
                 _run(tool, obj)
 
@@ -175,7 +189,7 @@ class Runtime:
 
     A subclass names the tool (``tool = "edit"``), its settings on Object
     (``attr = "logexp_edit"``), its result shape key (``result_name``) and supplies
-    ``plan_key(obj)`` (what the plan depends on), ``build_plan(obj)``,
+    ``plan_key(obj)`` (the settings the plan depends on), ``build_plan(obj)``,
     ``inputs(obj)`` (what a frame depends on besides the plan) and
     ``evaluate(obj, plan=None, inputs=None)`` (positions; it may reuse what ``inputs`` read);
     optionally ``check_object(obj)`` / ``check_data(obj)`` (more checks),
@@ -183,6 +197,13 @@ class Runtime:
     updates), ``note(obj)`` (a message after a good frame, e.g. fallbacks
     the core reported), ``on_bind(obj, plan)`` (tool state saved at Bind) and
     ``restart(obj, plan)`` (drop state carried between frames before a bake).
+
+    What a plan was built from is its fingerprint (``operators.plans``): the parts that
+    ``fingerprint_parts(obj)`` lists (the topology here; each tool adds the keys, basis and
+    groups it reads, and may add more, e.g. a world matrix), saved in the settings at Bind.
+    A plan whose parts changed is never applied: the tool stops, says what changed in the
+    panel and writes nothing, before and after a reload alike. A mesh shared by several
+    objects (a linked duplicate) is refused the same way.
     """
 
     tool = ""
@@ -197,6 +218,10 @@ class Runtime:
     def __init__(self):
         self._plans = {}
         self._status = {}
+        self._dirty = set()  # objects whose data changed since their costly parts were read
+        self._stale = {}  # object -> the message of a costly part found changed
+        self._wrote = set()  # objects this tool wrote since the last depsgraph update
+        self._checked = None  # the object ``apply`` has just checked
 
     # ------------------------------------------------------------ what a tool supplies
 
@@ -210,6 +235,7 @@ class Runtime:
         if bridge.is_linked(obj):
             raise ValueError(f'"{obj.name}" is linked from a library and cannot be changed: '
                              "make it local or use a library override")
+        self.check_shared(obj)
         self.check_data(obj)
         if obj.mode == "EDIT":
             raise ValueError(self.edit_mode_message)
@@ -231,6 +257,14 @@ class Runtime:
 
     def watched(self, obj):
         return set()
+
+    def fingerprint_parts(self, obj):
+        """What the plan is built from, as ``plans.Part``s. A tool extends the list
+        (``super().fingerprint_parts(obj) + [...]``) with what its plan reads."""
+        return [plans.Part(
+            "topology", lambda: bridge.topology_text(obj.data),
+            f'The mesh of "{obj.name}" was edited since Bind (vertices or faces added, '
+            "removed or sorted): press Bind again")]
 
     def evaluate_live(self, obj, inputs):
         """Positions for a viewport update (``apply``); tools with a cheaper live quality
@@ -270,10 +304,70 @@ class Runtime:
         if obj is None:
             self._plans.clear()
             self._status.clear()
+            self._dirty.clear()
+            self._stale.clear()
+            self._wrote.clear()
         else:
-            self._plans.pop(obj.name_full, None)
-            self._status.pop(obj.name_full, None)
+            for state in (self._plans, self._status, self._stale):
+                state.pop(obj.name_full, None)
+            self._dirty.discard(obj.name_full)
             invalidate(self.tool, obj)
+
+    # ------------------------------------------------------------ what the plan is from
+
+    def data_changed(self, obj):
+        """The depsgraph reported ``obj``'s data changed: read its costly parts (groups)
+        again before the next evaluation, unless the change was this tool's own write."""
+        if obj.name_full in self._wrote:
+            self._wrote.discard(obj.name_full)
+        else:
+            self._dirty.add(obj.name_full)
+
+    def frame_written(self):
+        """After a frame change: its writes cause no depsgraph update to discount."""
+        self._wrote.clear()
+
+    def save_fingerprint(self, obj):
+        """Save what the plan is built from now in the settings (at Bind, and after a plan is
+        rebuilt for changed settings)."""
+        self.settings(obj).fingerprint = plans.dumps(
+            plans.fingerprint(self.fingerprint_parts(obj)))
+        self._dirty.discard(obj.name_full)
+        self._stale.pop(obj.name_full, None)
+
+    def check_shared(self, obj):
+        """ValueError when the object's mesh is also another object's (a linked duplicate):
+        both would write the one result key."""
+        if bridge.mesh_users(obj) > 1:
+            others = [name for name in bridge.objects_using(obj.data) if name != obj.name]
+            raise ValueError(
+                f'"{obj.name}" shares its mesh with "{others[0] if others else "another object"}"'
+                f"{f' and {len(others) - 1} more' if len(others) > 1 else ''} (a linked "
+                "duplicate): make it single-user (Object > Relations > Make Single User > "
+                "Object & Data), then press Bind")
+
+    def check_current(self, obj, costly=False):
+        """ValueError, saying what changed, when the data the plan was built from is not as it
+        was at Bind (the mesh shared, re-sorted, a key sculpted, a group edited or renamed).
+        Costly parts are read when ``costly``, or when the object's data changed since they
+        were last read."""
+        self.check_shared(obj)
+        saved = plans.loads(self.settings(obj).fingerprint)
+        if saved is None:  # bound before fingerprints: the topology test of get_plan only
+            return
+        name = obj.name_full
+        if name in self._stale:
+            raise ValueError(self._stale[name])
+        costly = costly or name in self._dirty
+        parts = self.fingerprint_parts(obj)
+        message = plans.stale(parts, saved, costly=False)
+        if not message and costly:
+            message = plans.stale([p for p in parts if p.costly], saved)
+            if message:
+                self._stale[name] = message  # until Bind, a load or an undo
+            self._dirty.discard(name)
+        if message:
+            raise ValueError(message)
 
     def remember(self, obj, plan):
         self._plans[obj.name_full] = (self.plan_key(obj), plan)
@@ -289,15 +383,22 @@ class Runtime:
         return self.build_plan(obj)
 
     def get_plan(self, obj):
-        """The cached plan of a bound object, rebuilt when its settings changed."""
+        """The cached plan of a bound object, rebuilt when its settings changed or after a
+        load; ValueError when what it is built from changed since Bind."""
         plan = self.cached(obj)
         if plan is not None:
+            if self._checked != obj.name_full:
+                self.check_current(obj)
             return plan
+        settings_changed = obj.name_full in self._plans  # else a load or an undo
+        self.check_current(obj, costly=True)
         if bridge.topology_text(obj.data) != self.settings(obj).signature:
             raise ValueError(f'The mesh of "{obj.name}" changed since Bind (vertices or faces '
                              "added or removed): press Bind again")
         plan = self.rebuild(obj)
         self.remember(obj, plan)
+        if settings_changed or not self.settings(obj).fingerprint:
+            self.save_fingerprint(obj)
         return plan
 
     def bound_objects(self, scene):
@@ -305,7 +406,7 @@ class Runtime:
 
     def apply(self, obj):
         """Evaluate a bound object into its result key; returns False when skipped."""
-        name = self.settings(obj).result_key or self.result_name
+        name = self.settings(obj).result_key
         points = bridge.key_point_count(obj, name)
         if points is None:
             self._status[obj.name_full] = "The result shape key was removed: press Bind again"
@@ -314,6 +415,9 @@ class Runtime:
             self._status[obj.name_full] = "The mesh changed since Bind: press Bind again"
             return False
         try:
+            if self.cached(obj) is not None:
+                self.check_current(obj)  # before the inputs: a stale plan is never kept
+                self._checked = obj.name_full
             inputs = self.inputs(obj)
             if self.cached(obj) is not None and unchanged(self.tool, obj, inputs):
                 return False  # same plan, same inputs: the key already holds this result
@@ -322,9 +426,17 @@ class Runtime:
             self._status[obj.name_full] = str(err)
             invalidate(self.tool, obj)
             return False
-        bridge.write_key(obj, name, X)
+        finally:
+            self._checked = None
+        self.write(obj, X)
         self.set_status(obj, self.note(obj))
         return True
+
+    def write(self, obj, X):
+        """Write positions into the object's result key (a change of the tool's own, which
+        ``data_changed`` does not count as the user's)."""
+        bridge.write_key(obj, self.settings(obj).result_key, X)
+        self._wrote.add(obj.name_full)
 
     def bind(self, context, obj, plan):
         """Make the result key, save the bind state with the file, cache the plan and show
@@ -333,17 +445,20 @@ class Runtime:
         s.result_key, s.created_basis = bridge.result_key(obj, self.result_name)
         self.on_bind(obj, plan)
         s.signature = bridge.topology_text(obj.data)
+        self.save_fingerprint(obj)
         s.bound = True
         bridge.lock_interface_for_render(context.scene)
         self.remember(obj, plan)
         self.apply(obj)
 
     def unbind(self, obj):
-        """Remove the result key (and a Basis the tool added) and forget the plan."""
+        """Remove the result key Bind made (and a Basis it added) and forget the plan; keys of
+        the user's are left alone, whatever their names."""
         s = self.settings(obj)
-        bridge.remove_result_key(obj, s.result_key or self.result_name,
-                                 remove_basis=s.created_basis)
+        if s.result_key:
+            bridge.remove_result_key(obj, s.result_key, remove_basis=s.created_basis)
         s.bound = False
         s.result_key = ""
         s.created_basis = False
+        s.fingerprint = ""
         self.forget(obj)

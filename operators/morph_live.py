@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core import curves
 from ..core import morph as morph_core
-from . import bridge, live
+from . import bridge, live, plans
 
 RESULT_KEY = "LogExp Morph"
 INTERPOLATION = {"LOGEXP": "logexp", "LINEAR_STRETCH": "linear_stretch"}
@@ -38,9 +38,8 @@ class MorphRuntime(live.Runtime):
             raise ValueError(f"Choose a {role} shape key")
         if name not in bridge.shape_key_names(obj):
             raise ValueError(f'"{obj.name}" has no shape key "{name}" (the {role})')
-        if name == RESULT_KEY:
-            raise ValueError(f'"{RESULT_KEY}" holds the morph result; choose another {role} '
-                             "key")
+        if name in live.result_keys(obj):
+            raise ValueError(f'"{name}" holds a LogExp result; choose another {role} key')
         return name
 
     def chosen_keys(self, obj):
@@ -83,13 +82,15 @@ class MorphRuntime(live.Runtime):
         faces = bridge.triangles(obj.data)
         if len(faces) == 0:
             raise ValueError(f'"{obj.name}" has no faces to morph')
+        # Keys as Blender shows them at value 1: a key Relative To another key is the basis
+        # plus its offset from that key.
         if settings.mode == "BLEND":
             basis = bridge.key_positions(obj, bridge.reference_key_name(obj))
-            keys = [bridge.key_positions(obj, name) for name in names]
+            keys = [bridge.shown_key_positions(obj, name) for name in names]
             return morph_core.bind_blend(basis, keys, faces,
                                          area_weighting=settings.area_weighting)
-        source = bridge.key_positions(obj, names[0])
-        target = bridge.key_positions(obj, names[1])
+        source = bridge.shown_key_positions(obj, names[0])
+        target = bridge.shown_key_positions(obj, names[1])
         constraints = [self._constraint(obj, item, source, target)
                        for item in settings.constraints]
         return morph_core.bind(
@@ -111,6 +112,42 @@ class MorphRuntime(live.Runtime):
         return morph_core.PathConstraint(idx, curves.locus(curve, source[idx], target[idx]),
                                          None if item.hard else item.weight)
 
+    @staticmethod
+    def _roles(obj):
+        """(role, key name) of the keys the settings name, unvalidated."""
+        s = obj.logexp_morph
+        if s.mode == "BLEND":
+            return [("blend", item.key) for item in s.blend_keys]
+        return [("source", s.source_key), ("target", s.target_key)]
+
+    def fingerprint_parts(self, obj):
+        """The topology, the chosen keys (and the keys they are Relative To, with the basis
+        then), and the vertex groups of the path constraints."""
+        parts = super().fingerprint_parts(obj)
+        reference = bridge.reference_key_name(obj)
+        names = set(bridge.shape_key_names(obj))
+        read_basis = obj.logexp_morph.mode == "BLEND"
+        for role, name in self._roles(obj):
+            parts.append(plans.key_part(obj, name, f'The {role} key "{name}"'))
+            if name not in names:
+                continue
+            relative = bridge.relative_key_name(obj, name)
+            parts.append(plans.Part(
+                f'relative "{name}"', lambda name=name: bridge.relative_key_name(obj, name)
+                if name in bridge.shape_key_names(obj) else None,
+                f'The {role} key "{name}" was made Relative To another key since Bind: '
+                "press Bind again"))
+            if relative not in (name, reference):
+                read_basis = True
+                parts.append(plans.key_part(obj, relative, f'The key "{relative}" (the {role} key '
+                                       f'"{name}" is Relative To it)'))
+        if read_basis and reference is not None:
+            parts.append(plans.key_part(obj, reference, f'The basis "{reference}"'))
+        for item in obj.logexp_morph.constraints:
+            if item.vertex_group:
+                parts += plans.group_parts(obj, item.vertex_group)
+        return parts
+
     def inputs(self, obj):
         """What a frame's result depends on besides the plan: the factor or the weights."""
         settings = obj.logexp_morph
@@ -127,15 +164,29 @@ class MorphRuntime(live.Runtime):
         return plan.evaluate(settings.factor)
 
     def on_bind(self, obj, plan):
-        """Mute the chosen keys (the result key plays them) and remember which were playing."""
-        obj.logexp_morph.muted = "\t".join(bridge.mute_keys(obj, self.chosen_keys(obj)))
+        """Mute the chosen keys (the result key plays them), remembering each one's mute and
+        value state and a checksum of its coordinates (to find it again after a rename)."""
+        settings = obj.logexp_morph
+        settings.key_states.clear()
+        names = self.chosen_keys(obj)
+        for name, mute, value, crc in bridge.key_states(obj, names):
+            state = settings.key_states.add()
+            state.key, state.mute, state.value, state.checksum = name, mute, value, str(crc)
+        bridge.mute_keys(obj, names)
+        settings.muted = ""
 
     def unbind(self, obj):
-        """Remove the result key and restore the keys muted at Bind."""
+        """Remove the result key and give the keys muted at Bind the mute and value state
+        they had then (found by name, or by their coordinates when renamed)."""
         settings = obj.logexp_morph
-        muted = list(filter(None, settings.muted.split("\t")))
+        states = [(st.key, int(st.checksum) if st.checksum else None, st.mute, st.value)
+                  for st in settings.key_states]
+        muted = list(filter(None, settings.muted.split("\t")))  # files bound before 1.x
         super().unbind(obj)
+        for state in states:
+            bridge.restore_key_state(obj, *state)
         bridge.unmute_keys(obj, muted)
+        settings.key_states.clear()
         settings.muted = ""
 
 

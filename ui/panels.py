@@ -60,6 +60,8 @@ def draw_bind(layout, runtime, obj):
     message = runtime.status(obj)
     if message:
         layout.label(text=message, icon="ERROR")
+    if obj.data.users - obj.data.use_fake_user > 1:  # a linked duplicate
+        layout.operator("logexp.make_single_user", icon="UNLINKED")
     for note in runtime.notes(obj):
         # A note is clauses joined by "; ": one line each, so a narrow panel keeps them.
         for i, clause in enumerate(note.split("; ")):

@@ -31,6 +31,8 @@ class _BoundTool:
     result_key: StringProperty(default="")
     signature: StringProperty(default="", description="Topology of the mesh at Bind")
     created_basis: BoolProperty(default=False, description="Bind added the Basis key")
+    fingerprint: StringProperty(default="", description="What the plan was built from at "
+                                "Bind: a checksum of each part (operators/plans.py)")
 
 
 class LOGEXP_PG_inbetween(InbetweenOptions, bpy.types.PropertyGroup):
@@ -64,6 +66,15 @@ class LOGEXP_PG_blend_key(bpy.types.PropertyGroup):
                           description="Weight of this key in the rotation-aware blend")
 
 
+class LOGEXP_PG_key_state(bpy.types.PropertyGroup):
+    """A shape key's state when Bind muted it, restored at Unbind."""
+
+    key: StringProperty(description="The key's name at Bind")
+    checksum: StringProperty(description="CRC-32 of its coordinates: finds it after a rename")
+    mute: BoolProperty()
+    value: FloatProperty()
+
+
 class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
     mode: EnumProperty(name="Mode", default="TWO_KEY", items=[
         ("TWO_KEY", "Two Keys", "Morph from a source key to a target key with one factor"),
@@ -87,7 +98,10 @@ class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
     blend_index: IntProperty(default=0)
     inbetweens: IntProperty(name="In-betweens", default=3, min=1, max=64,
                             description="Number of in-between shape keys to bake")
-    muted: StringProperty(default="", description="Keys muted at Bind, restored at Unbind")
+    muted: StringProperty(default="", description="Keys muted at Bind (tab-joined; files "
+                          "bound before key_states)")
+    key_states: CollectionProperty(type=LOGEXP_PG_key_state,
+                                   description="The state of the keys Bind muted")
 
 
 def _not_self(self, obj):
@@ -159,8 +173,8 @@ class LOGEXP_PG_cage(_BoundTool, bpy.types.PropertyGroup):
 
 
 classes = (LOGEXP_PG_inbetween, LOGEXP_PG_settings, LOGEXP_PG_morph_constraint,
-           LOGEXP_PG_blend_key, LOGEXP_PG_morph, LOGEXP_PG_edit_handle, LOGEXP_PG_edit,
-           LOGEXP_PG_cage)
+           LOGEXP_PG_blend_key, LOGEXP_PG_key_state, LOGEXP_PG_morph, LOGEXP_PG_edit_handle,
+           LOGEXP_PG_edit, LOGEXP_PG_cage)
 
 
 def register():

@@ -19,17 +19,21 @@ from .anim import (TRANSFORM_CHANNELS, add_slider, animated_channels, copy_keyfr
                    is_animated, key_property, key_transforms, keyed_frames,
                    sample_basis_matrices, transform_fcurves)
 from .cache import add_mesh_cache, check_cache_path, default_cache_path, write_point_cache
-from .groups import vertex_group_indices, vertex_group_weights
-from .keys import (add_shape_key, drive_key_by_property, ensure_shape_key, key_point_count,
-                   key_positions, mute_keys, reference_key_name, remove_result_key,
-                   rest_positions, result_key, set_shape_key_positions, shape_key_names,
-                   shape_key_positions, shape_keys_linked, unmute_keys, write_key)
+from .groups import (has_vertex_group, vertex_group_buffer, vertex_group_indices,
+                     vertex_group_weights)
+from .keys import (add_shape_key, drive_key_by_property, key_buffer, key_checksum,
+                   key_point_count, key_positions, key_states, mute_keys, reference_key_name,
+                   relative_key_name, remove_result_key, rest_buffer, rest_positions,
+                   restore_key_state, result_key, set_shape_key_positions, shape_key_names,
+                   shape_key_positions, shape_keys_linked, shown_key_positions, unmute_keys,
+                   write_key)
 from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evaluated_positions,
                    polygon_count, set_face_colors, set_vertex_positions, topology_signature,
                    topology_text, triangle_polygons, triangles, vertex_count,
                    vertex_positions)
 from .objects import (EULER_MODES, add_mesh_object, basis_matrix, euler_matrices, exists,
-                      is_linked, make_active, object_named, rotates_in_euler, rotation_euler,
-                      select_only, select_pose_bone, world_matrix)
+                      is_linked, make_active, make_single_user, mesh_users, object_named,
+                      objects_using, rotates_in_euler, rotation_euler, select_only,
+                      select_pose_bone, world_matrix)
 from .scene import (call_later, changed_objects, is_rendering, kept_frame,
                     lock_interface_for_render, mesh_objects, set_frame, set_frame_range)

@@ -30,3 +30,16 @@ def vertex_group_weights(obj, name):
             if g.group == gi:
                 weights[v.index] = g.weight
     return weights
+
+
+def has_vertex_group(obj, name):
+    """True when the object has a vertex group ``name`` (cheap: no vertex is read)."""
+    return obj.vertex_groups.get(name) is not None
+
+
+def vertex_group_buffer(obj, name):
+    """``vertex_group_weights`` as float32, or None without such a group (for checksums;
+    walks the vertices, so it is read at Bind and after the mesh changed, not per frame)."""
+    if obj.vertex_groups.get(name) is None:
+        return None
+    return vertex_group_weights(obj, name).astype(np.float32)

@@ -4,6 +4,8 @@ Keys are named by their names; the ``ShapeKey`` level (``shape_key_positions``,
 ``set_shape_key_positions``) is there for callers that already hold a key block.
 """
 
+import zlib
+
 import numpy as np
 
 from .mesh import float32_buffer, vertex_positions
@@ -65,6 +67,46 @@ def rest_positions(obj):
     return vertex_positions(obj.data)
 
 
+def key_buffer(obj, name):
+    """The shape key ``name`` as the flat float32 buffer Blender stores, or None when there is
+    no such key (for checksums: no conversion, no copy beyond the read)."""
+    block = _blocks(obj).get(name) if name else None
+    if block is None:
+        return None
+    buf = np.empty(len(block.points) * 3, dtype=np.float32)
+    block.points.foreach_get("co", buf)
+    return buf
+
+
+def rest_buffer(obj):
+    """The basis a tool starts from (``rest_positions``) as a flat float32 buffer."""
+    keys = obj.data.shape_keys
+    if keys is not None:
+        return key_buffer(obj, keys.reference_key.name)
+    mesh = obj.data
+    buf = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.attributes["position"].data.foreach_get("vector", buf)
+    return buf
+
+
+def relative_key_name(obj, name):
+    """The name of the key that shape key ``name`` is Relative To (its own name when it is
+    relative to itself, as the basis is)."""
+    return _block(obj, name).relative_key.name
+
+
+def shown_key_positions(obj, name):
+    """The positions Blender shows for shape key ``name`` alone at value 1, ``(n, 3)`` float64:
+    the basis plus the key's offset from the key it is Relative To."""
+    block = _block(obj, name)
+    reference = obj.data.shape_keys.reference_key
+    relative = block.relative_key
+    if relative == block or relative == reference or block == reference:
+        return shape_key_positions(block)
+    return (shape_key_positions(reference) + shape_key_positions(block)
+            - shape_key_positions(relative))
+
+
 def key_point_count(obj, name):
     """Number of points of the shape key ``name``, or None when there is no such key."""
     block = _blocks(obj).get(name) if name else None
@@ -76,25 +118,16 @@ def write_key(obj, name, positions):
     set_shape_key_positions(_block(obj, name), positions)
 
 
-def ensure_shape_key(obj, name, reference=None):
-    """The shape key ``name``, created (from the basis, value 0) when missing."""
-    keys = obj.data.shape_keys
-    block = keys.key_blocks.get(name) if keys else None
-    if block is None:
-        block = obj.shape_key_add(name=name, from_mix=False)
-    if reference is not None:
-        block.relative_key = reference
-    return block
-
-
 def result_key(obj, name):
-    """The result shape key ``name`` (value 1 from a minimum of 0, unmuted, relative to the
-    basis), made if missing; a Basis is added first when the mesh has no shape keys.
-    Returns (the key's name, whether a Basis was added)."""
+    """A new result shape key (value 1 from a minimum of 0, unmuted, relative to the basis),
+    named ``name``, or ``name`` with a number when the user has a key of that name: a key of
+    theirs is never taken over. A Basis is added first when the mesh has no shape keys.
+    Returns (the new key's exact name, whether a Basis was added)."""
     created_basis = obj.data.shape_keys is None
     if created_basis:
         obj.shape_key_add(name="Basis", from_mix=False)
-    block = ensure_shape_key(obj, name, obj.data.shape_keys.reference_key)
+    block = obj.shape_key_add(name=name, from_mix=False)
+    block.relative_key = obj.data.shape_keys.reference_key
     block.value = 1.0
     block.slider_min = 0.0
     block.mute = False
@@ -126,6 +159,43 @@ def mute_keys(obj, names):
                 muted.append(name)
             block.mute = True
     return muted
+
+
+def key_checksum(obj, name):
+    """A checksum of the coordinates of shape key ``name`` (None without such a key): finds a
+    key again after it was renamed."""
+    buf = key_buffer(obj, name)
+    return None if buf is None else zlib.crc32(buf.tobytes())
+
+
+def key_states(obj, names):
+    """(name, mute, value, coordinate checksum) of each named key that exists."""
+    blocks = _blocks(obj)
+    return [(name, blocks[name].mute, blocks[name].value, key_checksum(obj, name))
+            for name in names if name in blocks]
+
+
+def restore_key_state(obj, name, checksum, mute, value):
+    """Give the key ``name`` (or, when it was renamed, the one key whose coordinates have
+    ``checksum``) the mute and value state ``mute``, ``value``; returns the key's name now, or
+    None when it is not found."""
+    blocks = _blocks(obj)
+    block = blocks.get(name)
+    if block is None or (checksum is not None and key_checksum(obj, name) != checksum
+                         and _by_checksum(obj, checksum) is not None):
+        block = _by_checksum(obj, checksum)
+    if block is None:
+        return None
+    block.mute = bool(mute)
+    block.value = float(value)
+    return block.name
+
+
+def _by_checksum(obj, checksum):
+    if checksum is None:
+        return None
+    found = [block for block in _blocks(obj) if key_checksum(obj, block.name) == checksum]
+    return found[0] if len(found) == 1 else None
 
 
 def unmute_keys(obj, names):

@@ -105,3 +105,21 @@ def add_mesh_object(name, positions, triangles, like, wire=True):
         obj.display_type = "WIRE"
         obj.hide_render = True
     return obj
+
+
+def mesh_users(obj):
+    """How many objects share the mesh of ``obj`` (a linked duplicate shares it): the mesh's
+    users, less a fake user. Cheap: no object is visited."""
+    mesh = obj.data
+    return mesh.users - (1 if mesh.use_fake_user else 0)
+
+
+def objects_using(mesh):
+    """Names of the objects whose data is ``mesh`` (visits every object: for messages)."""
+    return [o.name for o in bpy.data.objects if o.data == mesh]
+
+
+def make_single_user(obj):
+    """Give ``obj`` its own copy of its mesh (shape keys included), as Object > Relations >
+    Make Single User > Object & Data does for it; the other users keep the original."""
+    obj.data = obj.data.copy()
