@@ -263,7 +263,7 @@ class Runtime:
         (``super().fingerprint_parts(obj) + [...]``) with what its plan reads."""
         return [plans.Part(
             "topology", lambda: bridge.topology_text(obj.data),
-            f'The mesh of "{obj.name}" was edited since Bind (vertices or faces added, '
+            f'The mesh of "{obj.name}" changed since Bind (vertices or faces added, '
             "removed or sorted): press Bind again")]
 
     def evaluate_live(self, obj, inputs):
@@ -340,11 +340,13 @@ class Runtime:
         both would write the one result key."""
         if bridge.mesh_users(obj) > 1:
             others = [name for name in bridge.objects_using(obj.data) if name != obj.name]
+            who = f'"{others[0]}"' if others else "another object"
+            if len(others) > 1:
+                who += f" and {len(others) - 1} more"
             raise ValueError(
-                f'"{obj.name}" shares its mesh with "{others[0] if others else "another object"}"'
-                f"{f' and {len(others) - 1} more' if len(others) > 1 else ''} (a linked "
-                "duplicate): make it single-user (Object > Relations > Make Single User > "
-                "Object & Data), then press Bind")
+                f'"{obj.name}" shares its mesh with {who} (a linked duplicate): make it '
+                "single-user (Object > Relations > Make Single User > Object & Data), then "
+                "press Bind")
 
     def check_current(self, obj, costly=False):
         """ValueError, saying what changed, when the data the plan was built from is not as it

@@ -99,7 +99,8 @@ def bake_inbetweens(obj, plan):
 
 class LOGEXP_OT_morph_show_distortion(_Morph, common.OnBoundMesh, bpy.types.Operator):
     """Paint each face by how much the morph stretches it at the current frame (blue: rigid,
-    red: a quarter longer or shorter or more), in the colour attribute "LogExp Distortion\""""
+    red: a quarter longer or shorter or more), in the colour attribute "LogExp Distortion"
+    (numbered when a colour attribute of yours has that name)"""
 
     bl_idname = "logexp.morph_show_distortion"
     bl_label = "Show Distortion"
@@ -125,7 +126,9 @@ class LOGEXP_OT_morph_show_distortion(_Morph, common.OnBoundMesh, bpy.types.Oper
                                 getattr(plan, "turned_faces", np.zeros(0, np.int64))])
         if len(risky):
             rgba[bridge.triangle_polygons(mesh)[risky]] = RISKY_COLOR
-        bridge.set_face_colors(mesh, DISTORTION_ATTRIBUTE, rgba)
+        settings = obj.logexp_morph
+        settings.distortion_attribute = bridge.set_face_colors(
+            mesh, DISTORTION_ATTRIBUTE, rgba, ours=settings.distortion_attribute)
         note = (f"; {len(plan.sliver_faces)} sliver and {len(plan.turned_faces)} turned "
                 "face(s) in yellow") if len(risky) else ""
         self.report({"INFO"}, f"Largest stretch {np.nanmax(per_polygon):.3f} (|log S|){note}")

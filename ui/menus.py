@@ -16,6 +16,9 @@ TOOLS = [
         ("logexp.morph_constraint_remove", "Remove Morph Path Constraint"),
         ("logexp.morph_blend_key_add", "Add Morph Blend Key"),
         ("logexp.morph_blend_key_remove", "Remove Morph Blend Key"),
+        None,
+        # Shared by the three tools; listed once, here.
+        ("logexp.make_single_user", "Make Single User to Bind a Morph, Edit or Cage"),
     ]),
     ("LOGEXP_MT_edit", "Edit", [
         ("logexp.edit_bind", "Bind Edit"),

@@ -102,6 +102,8 @@ class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):
                           "bound before key_states)")
     key_states: CollectionProperty(type=LOGEXP_PG_key_state,
                                    description="The state of the keys Bind muted")
+    distortion_attribute: StringProperty(default="", description="The colour attribute Show "
+                                         "Distortion made (only that one is painted again)")
 
 
 def _not_self(self, obj):

@@ -119,16 +119,17 @@ def _polyline_order(n, edges):
     return np.asarray(order)
 
 
-def set_face_colors(mesh, name, rgba):
-    """Paint per-polygon colours ``(polygons, 4)`` into the colour attribute ``name``.
+def set_face_colors(mesh, name, rgba, ours=""):
+    """Paint per-polygon colours ``(polygons, 4)`` into the colour attribute ``ours`` (one an
+    earlier call made), or else into a new one named ``name`` (with a number when the user
+    has an attribute of that name: theirs is never reused). Returns the attribute's name.
 
     Colour attributes live on points or face corners (5.x lists no face-domain colours), so
     every corner of a polygon gets the polygon's colour: flat per face in the viewport.
     """
-    attr = mesh.color_attributes.get(name)
+    attr = mesh.color_attributes.get(ours) if ours else None
     if attr is not None and (attr.domain != "CORNER" or attr.data_type != "FLOAT_COLOR"):
-        mesh.color_attributes.remove(attr)
-        attr = None
+        attr = None  # no longer what we made: leave it
     if attr is None:
         attr = mesh.color_attributes.new(name, "FLOAT_COLOR", "CORNER")
     sizes = np.empty(len(mesh.polygons), dtype=np.int32)
@@ -141,6 +142,7 @@ def set_face_colors(mesh, name, rgba):
     attr.data.foreach_set("color", per_corner.reshape(-1))
     mesh.color_attributes.active_color = attr
     mesh.update()
+    return attr.name
 
 
 def _ranges(sizes):

@@ -58,6 +58,7 @@ GOALS = {
 BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
     "morph_blender_frame_ms_100k": ["linear_blender_frame_ms_100k"],
+    "morph_blender_plan_check_ms_100k": ["morph_blender_frame_ms_100k"],
     "edit_update_ms_100k": ["laplacian_deform_ms_100k", "igl_arap_solve_ms_100k"],
     "edit_blender_update_ms_100k": ["laplacian_deform_ms_100k", "edit_update_ms_100k"],
     "edit_stretch_p95": ["laplacian_deform_stretch_p95"],

@@ -229,6 +229,14 @@ def blender_part(folder):
     out["morph_blender_handler_ms_100k"] = P.stats([1e3 * (b - a)
                                                     for a, b in zip(marks[0::2], marks[1::2])])
     out["morph_blender_readback_ms_100k"] = P.stats(readback)
+    # What each frame pays to know the plan is not stale (topology and keys checksummed).
+    runtime = importlib.import_module(B.PACKAGE + ".operators.morph_live").runtime
+    checks = []
+    for _ in BLENDER_FRAMES:
+        t0 = time.perf_counter()
+        runtime.check_current(obj)
+        checks.append(1e3 * (time.perf_counter() - t0))
+    out["morph_blender_plan_check_ms_100k"] = P.stats(checks)
     return {"stats": out, "notes": notes}
 
 

@@ -104,7 +104,8 @@ def test_linked_duplicate_is_refused_and_stops_the_original(blender):
 
 
 def test_a_users_key_named_like_the_result_is_never_taken_or_deleted(blender):
-    """Row 9: Bind took over the user's own "LogExp Morph" key and Unbind deleted it."""
+    """Row 9: Bind took over the user's own "LogExp Morph" key and Unbind deleted it (and
+    Show Distortion repainted or replaced a colour attribute of theirs so named)."""
     out = blender.run("reliability_plans.own_key_named_like_the_result")
     assert out["ret"] == ["FINISHED"], out["msg"]
     assert out["result_key"] != "LogExp Morph" and out["result_key"].startswith("LogExp Morph")
@@ -114,6 +115,11 @@ def test_a_users_key_named_like_the_result_is_never_taken_or_deleted(blender):
     assert "LogExp Morph" in out["names"] and out["result_key"] not in out["names"]
     np.testing.assert_allclose(out["after"], out["expected"], atol=F32_TOL * scale)
     assert out["state"] == [pytest.approx(0.3), -1.0, True]
+    # The user's colour attribute "LogExp Distortion" is not repainted or replaced.
+    assert all(ret == ["FINISHED"] for ret, _ in out["painted"]), out["painted"]
+    assert out["attributes"] == ["LogExp Distortion", "LogExp Distortion.001"]
+    assert out["user_paint"][:2] == ["POINT", "BYTE_COLOR"]
+    assert out["user_paint"][2:] == [pytest.approx(0.5, abs=0.01)] * 2
 
 
 @pytest.mark.parametrize("reload", [False, True])

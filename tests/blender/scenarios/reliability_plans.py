@@ -203,18 +203,29 @@ def own_key_named_like_the_result():
     mine = obj.shape_key_add(name="LogExp Morph", from_mix=False)
     addon.bridge.set_shape_key_positions(mine, X + (0.0, 0.0, 0.5))
     mine.value, mine.slider_min, mine.mute = 0.3, -1.0, True
+    paint = obj.data.color_attributes.new("LogExp Distortion", "BYTE_COLOR", "POINT")
+    paint.data.foreach_set("color", np.full(4 * len(paint.data), 0.5, dtype=np.float32))
     ret, msg = morph.bind(obj)
     result_key = obj.logexp_morph.result_key
     obj.logexp_morph.factor = 0.5
     scene.refresh(obj)
     during = addon.bridge.key_positions(obj, "LogExp Morph")
+    # Show Distortion paints an attribute of its own, twice the same one.
+    painted = [run_op(bpy.ops.logexp.morph_show_distortion) for _ in range(2)]
+    attributes = sorted(a.name for a in obj.data.color_attributes)
+    user_paint = obj.data.color_attributes.get("LogExp Distortion")
+    colors = np.empty(4 * len(user_paint.data), dtype=np.float32)
+    user_paint.data.foreach_get("color", colors)
     unbound = run_op(bpy.ops.logexp.morph_unbind)
     keys = obj.data.shape_keys.key_blocks
     mine = keys.get("LogExp Morph")
     return {"ret": ret, "msg": msg, "result_key": result_key, "unbound": unbound,
             "names": scene.shape_key_names(obj), "during": during, "expected": X + (0, 0, 0.5),
             "after": addon.bridge.key_positions(obj, "LogExp Morph") if mine else None,
-            "state": [mine.value, mine.slider_min, mine.mute] if mine else None}
+            "state": [mine.value, mine.slider_min, mine.mute] if mine else None,
+            "painted": painted, "attributes": attributes,
+            "user_paint": [user_paint.domain, user_paint.data_type, float(colors.min()),
+                           float(colors.max())]}
 
 
 def mute_state_after_unbind(path, reload=False):
