@@ -262,7 +262,7 @@ class Runtime:
         """What the plan is built from, as ``plans.Part``s. A tool extends the list
         (``super().fingerprint_parts(obj) + [...]``) with what its plan reads."""
         return [plans.Part(
-            "topology", lambda: bridge.topology_text(obj.data),
+            "topology", lambda: bridge.topology_buffer(obj.data),
             f'The mesh of "{obj.name}" changed since Bind (vertices or faces added, '
             "removed or sorted): press Bind again")]
 

@@ -28,8 +28,8 @@ from .keys import (add_shape_key, drive_key_by_property, key_buffer, key_checksu
                    shape_key_positions, shape_keys_linked, shown_key_positions, unmute_keys,
                    write_key)
 from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evaluated_positions,
-                   polygon_count, set_face_colors, set_vertex_positions, topology_signature,
-                   topology_text, triangle_polygons, triangles, vertex_count,
+                   polygon_count, set_face_colors, set_vertex_positions, topology_buffer,
+                   topology_signature, topology_text, triangle_polygons, triangles, vertex_count,
                    vertex_positions)
 from .objects import (EULER_MODES, add_mesh_object, basis_matrix, euler_matrices, exists,
                       is_linked, make_active, make_single_user, mesh_users, object_named,
