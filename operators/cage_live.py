@@ -10,7 +10,7 @@ import numpy as np
 
 from ..core import cage as cage_core
 from ..core import mesh as mesh_core
-from . import bridge, live
+from . import bridge, live, plans
 
 RESULT_KEY = "LogExp Cage"
 METHOD = {"MVC": "mvc", "GREEN": "green", "LOGEXP": "logexp"}
@@ -84,6 +84,10 @@ class CageRuntime(live.Runtime):
         self._frames[obj.name_full] = frame
         return binding
 
+    def fingerprint_parts(self, obj):
+        """The topology and the basis (the rest cage is saved with the binding)."""
+        return super().fingerprint_parts(obj) + [plans.basis_part(obj)]
+
     def on_bind(self, obj, binding):
         s = obj.logexp_cage
         s.cage_name = s.cage.name
@@ -151,7 +155,7 @@ class CageRuntime(live.Runtime):
         return X @ np.linalg.inv(frame)
 
     def note(self, obj):
-        return "; ".join(getattr(self.get_plan(obj), "last_warnings", None) or [])
+        return "; ".join(getattr(self.cached(obj), "last_warnings", None) or [])
 
     def restart(self, obj, binding):
         binding.reset_tracking()
