@@ -31,7 +31,7 @@ class CageRuntime(live.Runtime):
 
     def __init__(self):
         super().__init__()
-        self._rest_cages = {}  # Object.name_full -> (rest cage vertices, faces) of the Bind
+        self._rest_cages = {}  # object id -> (rest cage vertices, faces) of the Bind
 
     def check_object(self, obj):
         super().check_object(obj)
@@ -52,7 +52,9 @@ class CageRuntime(live.Runtime):
 
     def plan_key(self, obj):
         s = obj.logexp_cage
-        return (s.cage.name if s.cage else "", s.method, bridge.vertex_count(obj))
+        # The cage by its session id: renaming it keeps the binding.
+        return (bridge.object_id(s.cage) if s.cage else None, s.method,
+                bridge.vertex_count(obj))
 
     def build_plan(self, obj, rest_cage=None, progress=None):
         """Bind the mesh to the cage as it is now (or to a given rest cage); the rest cage is
@@ -63,20 +65,20 @@ class CageRuntime(live.Runtime):
         binding = cage_core.bind(bridge.rest_positions(obj), *rest_cage,
                                  method=METHOD[s.method],
                                  **({"progress": progress} if progress is not None else {}))
-        self._rest_cages[obj.name_full] = rest_cage
+        self._rest_cages[bridge.object_id(obj)] = rest_cage
         return binding
 
     def on_bind(self, obj, binding):
         s = obj.logexp_cage
         s.cage_name = s.cage.name
         # ID properties (saved with the file): the binding is rebuilt from them after a reload.
-        V, F = self._rest_cages[obj.name_full]
+        V, F = self._rest_cages[bridge.object_id(obj)]
         s["rest_cage"] = np.asarray(V, dtype=np.float64).reshape(-1).tolist()
         s["rest_faces"] = np.asarray(F, dtype=np.int64).reshape(-1).tolist()
 
     def rebuild(self, obj):
         s = obj.logexp_cage
-        rest = self._rest_cages.get(obj.name_full)
+        rest = self._rest_cages.get(bridge.object_id(obj))
         if rest is None:
             if "rest_cage" not in s or "rest_faces" not in s:
                 raise ValueError("The rest cage of this binding is missing: press Bind again")
@@ -84,13 +86,15 @@ class CageRuntime(live.Runtime):
                     np.array(s["rest_faces"], dtype=np.int64).reshape(-1, 3))
         return self.build_plan(obj, rest)
 
-    def strengths(self, obj, n_cage):
-        """Per-cage-vertex strengths of rotation, scale and stretch: the slider value inside
-        its vertex group (by weight), 1 elsewhere; a plain number when no group is set."""
+    def strengths(self, obj, n_cage, depsgraph=None):
+        """Per-cage-vertex strengths of rotation, scale and stretch: the slider value (as
+        animated in ``depsgraph``) inside its vertex group (by weight), 1 elsewhere; a plain
+        number when no group is set."""
         s = obj.logexp_cage
+        animated = bridge.evaluated(obj, depsgraph).logexp_cage
         out = {}
         for name in STRENGTHS:
-            value = getattr(s, f"{name}_strength")
+            value = getattr(animated, f"{name}_strength")
             group = getattr(s, f"{name}_group")
             if group:
                 w = bridge.vertex_group_weights(s.cage, group)
@@ -102,21 +106,22 @@ class CageRuntime(live.Runtime):
                 out[name] = float(value)
         return out
 
-    def inputs(self, obj):
+    def inputs(self, obj, depsgraph=None):
         self.check_object(obj)  # a deleted cage has no inputs: say so
         s = obj.logexp_cage
-        V_cage, F_cage = current_cage(obj)
+        V_cage, F_cage = current_cage(obj, depsgraph)
         # The strengths as they reach the core, so editing a region group's weights counts.
-        strength = self.strengths(obj, len(V_cage)) if s.method == "LOGEXP" else {}
+        strength = self.strengths(obj, len(V_cage), depsgraph) if s.method == "LOGEXP" else {}
         return (V_cage, F_cage, s.method, tuple((k, strength[k]) for k in sorted(strength)))
 
-    def evaluate(self, obj, plan=None, inputs=None):
-        """Deformed positions for the cage as it is now. ``inputs``: what ``inputs`` just
-        read (the evaluated cage and the strengths), so a live frame reads them once."""
-        inputs = inputs or self.inputs(obj)
+    def evaluate(self, obj, plan=None, inputs=None, depsgraph=None):
+        """Deformed positions for the cage as it is now (in ``depsgraph``). ``inputs``: what
+        ``inputs`` just read (the evaluated cage and the strengths), so a live frame reads
+        them once."""
+        inputs = inputs or self.inputs(obj, depsgraph)
         binding = plan or self.get_plan(obj)
         V_cage, F_cage, method, strength = inputs
-        rest_faces = self._rest_cages[obj.name_full][1]
+        rest_faces = self._rest_cages[bridge.object_id(obj)][1]
         if len(F_cage) != len(rest_faces) or not np.array_equal(F_cage, rest_faces):
             raise ValueError(f'The cage "{obj.logexp_cage.cage.name}" changed its topology '
                              "since Bind: press Bind again")
@@ -133,6 +138,9 @@ class CageRuntime(live.Runtime):
     def watched(self, obj):
         cage = obj.logexp_cage.cage
         return {cage.name} if cage is not None else set()
+
+    def sources(self, obj):
+        return [obj.logexp_cage.cage]
 
 
 runtime = CageRuntime()

@@ -98,30 +98,32 @@ class EditRuntime(live.Runtime):
             h.bind_euler = bridge.rotation_euler(h.control)
         self.restart(obj, plan)
 
-    def handle_transforms(self, obj):
+    def handle_transforms(self, obj, depsgraph=None):
         """(h, 4, 4) transforms of the handles in the mesh's space, and their rotation
-        references."""
+        references; mesh and controls as ``depsgraph`` evaluated them (a render's frame)."""
         s = obj.logexp_edit
         W_bind = _matrix(s.bind_matrix)
-        to_mesh = np.linalg.inv(bridge.world_matrix(obj))
+        to_mesh = np.linalg.inv(bridge.world_matrix(bridge.evaluated(obj, depsgraph)))
         transforms, references = [], []
         for h in s.handles:
             if not bridge.exists(h.control):
                 raise ValueError(f'The control object of handle "{h.vertex_group}" was '
                                  "deleted: pick another control, or Unbind")
-            T = to_mesh @ bridge.world_matrix(h.control) @ np.linalg.inv(
+            control = bridge.evaluated(h.control, depsgraph)
+            T = to_mesh @ bridge.world_matrix(control) @ np.linalg.inv(
                 _matrix(h.bind_matrix)) @ W_bind
             transforms.append(T)
-            references.append(self._channel_reference(obj, h)
-                              if bridge.rotates_in_euler(h.control)
+            references.append(self._channel_reference(obj, h, depsgraph)
+                              if bridge.rotates_in_euler(control)
                               else np.array(h.last_log, dtype=np.float64))
         return np.array(transforms), np.array(references)
 
     @staticmethod
-    def _channel_reference(obj, handle):
+    def _channel_reference(obj, handle, depsgraph=None):
         """Rotation vector of the handle's turn as its Euler channels tell it (whole turns
         kept), expressed in the mesh's space."""
-        control = handle.control
+        control = bridge.evaluated(handle.control, depsgraph)
+        obj = bridge.evaluated(obj, depsgraph)
         start = np.array(handle.bind_euler, dtype=np.float64)
         end = np.array(bridge.rotation_euler(control), dtype=np.float64)
         steps = int(np.ceil(np.abs(end - start).max() / _EULER_STEP)) + 2
@@ -136,42 +138,52 @@ class EditRuntime(live.Runtime):
             else np.eye(3)
         return R_frame @ (rotations[0] @ body)
 
-    def inputs(self, obj):
+    def inputs(self, obj, depsgraph=None):
         s = obj.logexp_edit
-        mats = [bridge.world_matrix(obj)] + [bridge.world_matrix(h.control) if h.control
-                                             else np.zeros((4, 4)) for h in s.handles]
-        channels = [bridge.rotation_euler(h.control) if h.control else () for h in s.handles]
+        controls = [bridge.evaluated(h.control, depsgraph) for h in s.handles]
+        mats = [bridge.world_matrix(bridge.evaluated(obj, depsgraph))] + [
+            bridge.world_matrix(c) if c else np.zeros((4, 4)) for c in controls]
+        channels = [bridge.rotation_euler(c) if c else () for c in controls]
         return (np.array(mats), tuple(channels), s.blend, s.mode, s.live_iterations)
 
-    def evaluate(self, obj, plan=None, inputs=None, live_quality=False):
-        """Positions at final quality (Bake, Apply, renders), or at live quality."""
+    def evaluate(self, obj, plan=None, inputs=None, live_quality=False, depsgraph=None):
+        """Positions at final quality (Bake, Apply, renders), or at live quality; mesh and
+        controls as ``depsgraph`` evaluated them (without one, as they are)."""
         plan = plan or self.get_plan(obj)
         s = obj.logexp_edit
         plan.blend = BLEND[s.blend]
         plan.mode = MODE[s.mode]
         plan.live_iterations = s.live_iterations
-        transforms, references = self.handle_transforms(obj)
+        transforms, references = self.handle_transforms(obj, depsgraph)
         X = plan.evaluate(transforms, rotation_reference=references,
                           iterations=plan.live_iterations if live_quality else None)
         for h, log in zip(s.handles, plan.handle_logs):
             h.last_log = tuple(float(v) for v in log)
-        self._quality[obj.name_full] = self._describe(plan, live_quality)
+        self._quality[bridge.object_id(obj)] = self._describe(plan, live_quality)
         return X
 
-    def evaluate_live(self, obj, inputs):
-        quick = obj.logexp_edit.mode == "ARAP" and not bridge.is_rendering()
-        X = self.evaluate(obj, inputs=inputs, live_quality=quick)
+    def evaluate_live(self, obj, inputs, depsgraph=None):
+        quick = obj.logexp_edit.mode == "ARAP" and not bridge.is_rendering() \
+            and not bridge.is_render_depsgraph(depsgraph)
+        X = self.evaluate(obj, inputs=inputs, live_quality=quick, depsgraph=depsgraph)
         if quick:
-            self._settling.add(obj.name_full)
+            self._settling.add(bridge.object_id(obj))
             bridge.call_later(self._settle_callback, SETTLE_SECONDS)
+        else:
+            self._settling.discard(bridge.object_id(obj))
         return X
+
+    def final_due(self, obj, depsgraph):
+        """A render of a frame the viewport shows at live quality solves it again, final."""
+        return (bridge.is_render_depsgraph(depsgraph)
+                and bridge.object_id(obj) in self._settling)
 
     def _settle(self):
         """Timer: the controls have been still, so solve the shown frames at final quality.
         Objects whose inputs changed since are left to their next update."""
-        names, self._settling = self._settling, set()
-        for name in names:
-            obj = bridge.object_named(name)
+        uids, self._settling = self._settling, set()
+        for uid in uids:
+            obj = live.tracked(uid)
             if obj is None or not obj.logexp_edit.bound:
                 continue
             try:
@@ -193,14 +205,14 @@ class EditRuntime(live.Runtime):
 
     def quality(self, obj):
         """What the shown result is (for the panel): live or final, and its iterations."""
-        return self._quality.get(obj.name_full, "")
+        return self._quality.get(bridge.object_id(obj), "")
 
     def forget(self, obj=None):
         super().forget(obj)
         if obj is None:
             self._quality.clear()
         else:
-            self._quality.pop(obj.name_full, None)
+            self._quality.pop(bridge.object_id(obj), None)
 
     def restart(self, obj, plan):
         """Forget the handles' last rotation vectors: turns are tracked afresh from Bind."""
@@ -209,6 +221,9 @@ class EditRuntime(live.Runtime):
 
     def watched(self, obj):
         return {h.control.name for h in obj.logexp_edit.handles if h.control is not None}
+
+    def sources(self, obj):
+        return [h.control for h in obj.logexp_edit.handles if h.control is not None]
 
 
 runtime = EditRuntime()

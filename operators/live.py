@@ -4,7 +4,9 @@ Each tool (morph, edit, cage) is a ``Runtime`` subclass; ``operators.register`` 
 instance of each to ``register``. A runtime knows:
 
 - ``bound_objects(scene)``: the objects it drives;
-- ``apply(obj)``: evaluate and write the result, returning False when skipped;
+- ``apply(obj, depsgraph)``: evaluate and write the result, returning False when skipped;
+  the inputs of the frame (animated settings, control matrices, the cage) are read as
+  ``depsgraph`` evaluated them, so a render's own depsgraph renders its own frame;
 - ``watched(obj)``: names of other objects whose change must re-evaluate ``obj`` (control
   objects, cages), or an empty set;
 - ``forget(obj=None)``: drop cached plans (after load and undo everything is rebuilt lazily).
@@ -12,6 +14,12 @@ instance of each to ``register``. A runtime knows:
 Handlers are ``@persistent`` so they survive file loads. A frame change and the depsgraph
 update it causes would both evaluate: tools skip work when their inputs did not change
 (see ``unchanged``).
+
+The handlers never scan the file: the bound objects are kept in a registry (by session id,
+so a rename keeps them) that Bind and Unbind maintain, that a full scan rebuilds once after a
+load, an undo or a redo, and that the depsgraph handler extends with the bound objects an
+update brings in (a duplicate, an append). The frame handler is installed only while the
+registry holds something; the depsgraph handler looks only at what an update touched.
 """
 
 import bpy
@@ -22,13 +30,16 @@ from . import bridge
 
 _tools = []
 _busy = False
-_last_inputs = {}  # (tool name, object) -> inputs of the last evaluation
+_last_inputs = {}  # (tool name, object id) -> inputs of the last evaluation
+_bound = {}  # object id -> Object: the objects some tool drives
+_scanned = False  # whether _bound was built since the add-on was enabled
+scans = 0  # full scans of the file's objects so far (for tests: frames never scan)
 
 
 def unchanged(tool_name, obj, inputs):
     """True when ``inputs`` (a tuple or an array) equal those of the last evaluation of
     ``obj`` by this tool; records them otherwise."""
-    key = (tool_name, obj.name_full)
+    key = (tool_name, bridge.object_id(obj))
     previous = _last_inputs.get(key)
     same = previous is not None and _equal(previous, inputs)
     if not same:
@@ -38,7 +49,7 @@ def unchanged(tool_name, obj, inputs):
 
 def same_as_last(tool_name, obj, inputs):
     """True when ``inputs`` equal those of the last evaluation of ``obj`` (records nothing)."""
-    previous = _last_inputs.get((tool_name, obj.name_full))
+    previous = _last_inputs.get((tool_name, bridge.object_id(obj)))
     return previous is not None and _equal(previous, inputs)
 
 
@@ -47,7 +58,7 @@ def invalidate(tool_name=None, obj=None):
     if tool_name is None:
         _last_inputs.clear()
         return
-    _last_inputs.pop((tool_name, obj.name_full), None)
+    _last_inputs.pop((tool_name, bridge.object_id(obj)), None)
 
 
 def _equal(a, b):
@@ -58,35 +69,104 @@ def _equal(a, b):
     return a == b
 
 
-def _run(tool, obj):
+def _run(tool, obj, depsgraph=None):
     global _busy
     if _busy:
         return False
     _busy = True
     try:
-        return tool.apply(obj)
+        return tool.apply(obj, depsgraph)
     finally:
         _busy = False
 
 
+def _is_bound(obj):
+    return obj.type == "MESH" and any(tool.settings(obj).bound for tool in _tools)
+
+
+def track(obj):
+    """Bind: ``obj`` is driven from now on."""
+    _bound[bridge.object_id(obj)] = obj
+    _install_frame_handler()
+
+
+def untrack(obj):
+    """Unbind: ``obj`` is no longer driven once no tool has it bound."""
+    if not _is_bound(obj):
+        _bound.pop(bridge.object_id(obj), None)
+        _install_frame_handler()
+
+
+def rescan(within_handler=False):
+    """Rebuild the registry from every object of the file (after a load, an undo, a redo,
+    or when the add-on is enabled)."""
+    global _scanned, scans
+    _bound.clear()
+    for obj in bridge.file_mesh_objects():
+        if _is_bound(obj):
+            _bound[bridge.object_id(obj)] = obj
+    _scanned = True
+    scans += 1
+    _install_frame_handler(remove=not within_handler)
+
+
+def _install_frame_handler(remove=True):
+    """The frame handler runs while something is bound. It is not removed while a handler
+    runs (Blender would then skip the handler after it), only at the next change."""
+    handlers = bpy.app.handlers.frame_change_post
+    if _bound and on_frame_change not in handlers:
+        handlers.append(on_frame_change)
+    elif not _bound and remove:
+        while on_frame_change in handlers:
+            handlers.remove(on_frame_change)
+
+
+def live_objects(scene, depsgraph=None):
+    """The bound objects ``scene`` (its ``depsgraph``) shows, from the registry."""
+    if not _scanned:
+        rescan(within_handler=True)
+    found = []
+    for uid, obj in list(_bound.items()):
+        if not bridge.is_alive(obj, uid):
+            del _bound[uid]  # deleted, or freed by an undo that the next scan catches
+        elif bridge.in_view(obj, scene, depsgraph):
+            found.append(obj)
+    return found
+
+
+def tracked(uid):
+    """The bound object of this id (``bridge.object_id``), or None."""
+    obj = _bound.get(uid)
+    return obj if obj is not None and bridge.is_alive(obj, uid) else None
+
+
 @persistent
 def on_frame_change(scene, depsgraph=None):
+    objects = live_objects(scene, depsgraph)
     for tool in _tools:
-        for obj in tool.bound_objects(scene):
-            _run(tool, obj)
+        for obj in tool.bound_objects(scene, objects):
+            _run(tool, obj, depsgraph)
 
 
 @persistent
 def on_depsgraph_update(scene, depsgraph):
     if _busy:
         return  # our own writes
+    if not _scanned:
+        rescan(within_handler=True)
+    for obj in bridge.updated_objects(depsgraph):  # a duplicate or an append of a bound
+        if bridge.object_id(obj) not in _bound and _is_bound(obj):  # object is bound too
+            track(obj)
+    if not _bound:
+        return
     changed = bridge.changed_objects(depsgraph)
     if not changed:
         return
+    objects = live_objects(scene, depsgraph)
     for tool in _tools:
-        for obj in tool.bound_objects(scene):
+        for obj in tool.bound_objects(scene, objects):
             if tool.watched(obj) & changed:
-                _run(tool, obj)
+                _run(tool, obj, depsgraph)
 
 
 @persistent
@@ -95,10 +175,10 @@ def on_load(*_args):
     bridge.clear_caches()
     for tool in _tools:
         tool.forget()
+    rescan()
 
 
 _handlers = (
-    (bpy.app.handlers.frame_change_post, on_frame_change),
     (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
     (bpy.app.handlers.load_post, on_load),
     (bpy.app.handlers.undo_post, on_load),
@@ -107,23 +187,35 @@ _handlers = (
 
 
 def register(tools):
-    """Install the handlers and drive the given runtimes."""
+    """Install the handlers and drive the given runtimes; the registry of bound objects is
+    built now, or at the first update when the file cannot be read yet."""
+    global _scanned
     for tool in tools:
         if tool not in _tools:
             _tools.append(tool)
     for handlers, fn in _handlers:
         if fn not in handlers:
             handlers.append(fn)
+    _scanned = False
+    try:
+        rescan()
+    except AttributeError:  # bpy.data is not readable while Blender starts up
+        _scanned = False
+        if on_frame_change not in bpy.app.handlers.frame_change_post:
+            bpy.app.handlers.frame_change_post.append(on_frame_change)  # scans at its first call
 
 
 def unregister():
-    for handlers, fn in _handlers:
+    global _scanned
+    for handlers, fn in _handlers + ((bpy.app.handlers.frame_change_post, on_frame_change),):
         while fn in handlers:
             handlers.remove(fn)
     for tool in _tools:
         tool.forget()
     _tools.clear()
     _last_inputs.clear()
+    _bound.clear()
+    _scanned = False
 
 
 def on_setting_changed(settings, context):
@@ -176,13 +268,15 @@ class Runtime:
     A subclass names the tool (``tool = "edit"``), its settings on Object
     (``attr = "logexp_edit"``), its result shape key (``result_name``) and supplies
     ``plan_key(obj)`` (what the plan depends on), ``build_plan(obj)``,
-    ``inputs(obj)`` (what a frame depends on besides the plan) and
-    ``evaluate(obj, plan=None, inputs=None)`` (positions; it may reuse what ``inputs`` read);
-    optionally ``check_object(obj)`` / ``check_data(obj)`` (more checks),
-    ``watched(obj)``, ``evaluate_live(obj, inputs)`` (a cheaper quality for viewport
-    updates), ``note(obj)`` (a message after a good frame, e.g. fallbacks
-    the core reported), ``on_bind(obj, plan)`` (tool state saved at Bind) and
-    ``restart(obj, plan)`` (drop state carried between frames before a bake).
+    ``inputs(obj, depsgraph=None)`` (what a frame depends on besides the plan, as the
+    depsgraph evaluated it; the objects themselves without one) and
+    ``evaluate(obj, plan=None, inputs=None, depsgraph=None)`` (positions; it may reuse what
+    ``inputs`` read); optionally ``check_object(obj)`` / ``check_data(obj)`` (more checks),
+    ``watched(obj)`` and ``sources(obj)``, ``evaluate_live(obj, inputs, depsgraph)`` (a
+    cheaper quality for viewport updates) with ``final_due(obj, depsgraph)``, ``note(obj)``
+    (a message after a good frame, e.g. fallbacks the core reported), ``on_bind(obj, plan)``
+    (tool state saved at Bind) and ``restart(obj, plan)`` (drop state carried between frames
+    before a bake).
     """
 
     tool = ""
@@ -195,8 +289,9 @@ class Runtime:
     edit_mode_message = "Leave Edit Mode first"
 
     def __init__(self):
-        self._plans = {}
-        self._status = {}
+        self._plans = {}  # object id -> (plan key, plan)
+        self._status = {}  # object id -> message
+        self.builds = 0  # plans built by get_plan (re-binds after a load, an undo, a change)
 
     # ------------------------------------------------------------ what a tool supplies
 
@@ -223,22 +318,32 @@ class Runtime:
     def build_plan(self, obj):
         raise NotImplementedError
 
-    def inputs(self, obj):
+    def inputs(self, obj, depsgraph=None):
         raise NotImplementedError
 
-    def evaluate(self, obj, plan=None, inputs=None):
+    def evaluate(self, obj, plan=None, inputs=None, depsgraph=None):
         raise NotImplementedError
 
     def watched(self, obj):
         return set()
 
-    def evaluate_live(self, obj, inputs):
+    def sources(self, obj):
+        """The other objects whose animation the result reads (the control objects, the
+        cage), for the render's depsgraph to hold them."""
+        return []
+
+    def evaluate_live(self, obj, inputs, depsgraph=None):
         """Positions for a viewport update (``apply``); tools with a cheaper live quality
-        override it, ``evaluate`` stays the final quality that Bake and Apply use."""
-        return self.evaluate(obj, inputs=inputs)
+        override it, ``evaluate`` stays the final quality that Bake, Apply and renders use."""
+        return self.evaluate(obj, inputs=inputs, depsgraph=depsgraph)
 
     def note(self, obj):
         return ""
+
+    def final_due(self, obj, depsgraph):
+        """True when the key holds a cheaper quality than ``depsgraph`` (a render's) needs,
+        so unchanged inputs must still be evaluated again."""
+        return False
 
     def on_bind(self, obj, plan):
         pass
@@ -253,17 +358,17 @@ class Runtime:
 
     def status(self, obj):
         """Why the last evaluation was skipped, or ""."""
-        return self._status.get(obj.name_full, "")
+        return self._status.get(bridge.object_id(obj), "")
 
     def set_status(self, obj, message):
         if message:
-            self._status[obj.name_full] = message
+            self._status[bridge.object_id(obj)] = message
         else:
-            self._status.pop(obj.name_full, None)
+            self._status.pop(bridge.object_id(obj), None)
 
     def notes(self, obj):
         """The bound plan's warnings (e.g. faces left out), or []."""
-        hit = self._plans.get(obj.name_full)
+        hit = self._plans.get(bridge.object_id(obj))
         return list(getattr(hit[1], "warnings", [])) if hit else []
 
     def forget(self, obj=None):
@@ -271,17 +376,17 @@ class Runtime:
             self._plans.clear()
             self._status.clear()
         else:
-            self._plans.pop(obj.name_full, None)
-            self._status.pop(obj.name_full, None)
+            self._plans.pop(bridge.object_id(obj), None)
+            self._status.pop(bridge.object_id(obj), None)
             invalidate(self.tool, obj)
 
     def remember(self, obj, plan):
-        self._plans[obj.name_full] = (self.plan_key(obj), plan)
+        self._plans[bridge.object_id(obj)] = (self.plan_key(obj), plan)
         invalidate(self.tool, obj)
 
     def cached(self, obj):
         """The cached plan if it still fits the object's settings and topology, else None."""
-        hit = self._plans.get(obj.name_full)
+        hit = self._plans.get(bridge.object_id(obj))
         return hit[1] if hit is not None and hit[0] == self.plan_key(obj) else None
 
     def rebuild(self, obj):
@@ -296,30 +401,37 @@ class Runtime:
         if bridge.topology_text(obj.data) != self.settings(obj).signature:
             raise ValueError(f'The mesh of "{obj.name}" changed since Bind (vertices or faces '
                              "added or removed): press Bind again")
-        plan = self.rebuild(obj)
+        with bridge.progress(f're-binding {self.tool} of "{obj.name}"'):
+            plan = self.rebuild(obj)
+        self.builds += 1
         self.remember(obj, plan)
         return plan
 
-    def bound_objects(self, scene):
-        return [o for o in bridge.mesh_objects(scene) if self.settings(o).bound]
+    def bound_objects(self, scene, objects=None):
+        """The objects of ``scene`` this tool drives (among ``objects``, the registry's)."""
+        objects = live_objects(scene) if objects is None else objects
+        return [o for o in objects if self.settings(o).bound]
 
-    def apply(self, obj):
-        """Evaluate a bound object into its result key; returns False when skipped."""
+    def apply(self, obj, depsgraph=None):
+        """Evaluate a bound object into its result key; returns False when skipped. With a
+        depsgraph (the handlers'), the frame's inputs are read as it evaluated them; the
+        result goes into the original's key, which that depsgraph then shows."""
         name = self.settings(obj).result_key or self.result_name
         points = bridge.key_point_count(obj, name)
         if points is None:
-            self._status[obj.name_full] = "The result shape key was removed: press Bind again"
+            self.set_status(obj, "The result shape key was removed: press Bind again")
             return False
         if bridge.vertex_count(obj) != points:
-            self._status[obj.name_full] = "The mesh changed since Bind: press Bind again"
+            self.set_status(obj, "The mesh changed since Bind: press Bind again")
             return False
         try:
-            inputs = self.inputs(obj)
-            if self.cached(obj) is not None and unchanged(self.tool, obj, inputs):
+            inputs = self.inputs(obj, depsgraph)
+            if self.cached(obj) is not None and unchanged(self.tool, obj, inputs) \
+                    and not self.final_due(obj, depsgraph):
                 return False  # same plan, same inputs: the key already holds this result
-            X = self.evaluate_live(obj, inputs)
+            X = self.evaluate_live(obj, inputs, depsgraph)
         except ValueError as err:
-            self._status[obj.name_full] = str(err)
+            self.set_status(obj, str(err))
             invalidate(self.tool, obj)
             return False
         bridge.write_key(obj, name, X)
@@ -331,11 +443,13 @@ class Runtime:
         the first result."""
         s = self.settings(obj)
         s.result_key, s.created_basis = bridge.result_key(obj, self.result_name)
+        bridge.depend_on(obj, s.result_key, self.sources(obj))
         self.on_bind(obj, plan)
         s.signature = bridge.topology_text(obj.data)
         s.bound = True
         bridge.lock_interface_for_render(context.scene)
         self.remember(obj, plan)
+        track(obj)
         self.apply(obj)
 
     def unbind(self, obj):
@@ -347,3 +461,4 @@ class Runtime:
         s.result_key = ""
         s.created_basis = False
         self.forget(obj)
+        untrack(obj)

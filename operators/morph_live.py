@@ -111,20 +111,22 @@ class MorphRuntime(live.Runtime):
         return morph_core.PathConstraint(idx, curves.locus(curve, source[idx], target[idx]),
                                          None if item.hard else item.weight)
 
-    def inputs(self, obj):
-        """What a frame's result depends on besides the plan: the factor or the weights."""
-        settings = obj.logexp_morph
+    def inputs(self, obj, depsgraph=None):
+        """What a frame's result depends on besides the plan: the factor or the weights (as
+        animated in ``depsgraph``)."""
+        settings = bridge.evaluated(obj, depsgraph).logexp_morph
         if settings.mode == "BLEND":
             return ("blend",) + tuple(item.weight for item in settings.blend_keys)
         return ("factor", settings.factor)
 
-    def evaluate(self, obj, plan=None, inputs=None):
-        """Morphed positions (n, 3) of a bound object at its current factor (or weights)."""
+    def evaluate(self, obj, plan=None, inputs=None, depsgraph=None):
+        """Morphed positions (n, 3) of a bound object at its current factor (or weights), or
+        at those ``inputs`` holds."""
         plan = plan or self.get_plan(obj)
-        settings = obj.logexp_morph
-        if settings.mode == "BLEND":
-            return plan.evaluate(np.array([item.weight for item in settings.blend_keys]))
-        return plan.evaluate(settings.factor)
+        inputs = inputs or self.inputs(obj, depsgraph)
+        if inputs[0] == "blend":
+            return plan.evaluate(np.array(inputs[1:], dtype=np.float64))
+        return plan.evaluate(inputs[1])
 
     def on_bind(self, obj, plan):
         """Mute the chosen keys (the result key plays them) and remember which were playing."""

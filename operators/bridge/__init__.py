@@ -16,7 +16,7 @@ Every public name of the rooms is also a name of this package (``bridge.triangle
 """
 
 from .anim import (TRANSFORM_CHANNELS, add_slider, animated_channels, copy_keyframes,
-                   is_animated, key_property, key_transforms, keyed_frames,
+                   depend_on, is_animated, key_property, key_transforms, keyed_frames,
                    sample_basis_matrices, transform_fcurves)
 from .cache import add_mesh_cache, check_cache_path, default_cache_path, write_point_cache
 from .groups import vertex_group_indices, vertex_group_weights
@@ -28,8 +28,10 @@ from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evalua
                    polygon_count, set_face_colors, set_vertex_positions, topology_signature,
                    topology_text, triangle_polygons, triangles, vertex_count,
                    vertex_positions)
-from .objects import (EULER_MODES, add_mesh_object, basis_matrix, euler_matrices, exists,
-                      is_linked, make_active, object_named, rotates_in_euler, rotation_euler,
-                      select_only, select_pose_bone, world_matrix)
-from .scene import (call_later, changed_objects, is_rendering, kept_frame,
-                    lock_interface_for_render, mesh_objects, set_frame, set_frame_range)
+from .objects import (EULER_MODES, add_mesh_object, basis_matrix, euler_matrices, evaluated,
+                      exists, is_linked, make_active, object_named, rotates_in_euler,
+                      rotation_euler, select_only, select_pose_bone, world_matrix)
+from .scene import (call_later, changed_objects, file_mesh_objects, in_view, is_alive,
+                    is_render_depsgraph, is_rendering, kept_frame, lock_interface_for_render,
+                    mesh_objects, object_id, progress, set_frame, set_frame_range,
+                    updated_objects)

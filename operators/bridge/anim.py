@@ -150,3 +150,26 @@ def key_transforms(target, frames, location, rotation, scale, channels):
             target.keyframe_insert("scale", frame=frame, group=group)
             inserted += 1
     return inserted
+
+
+def depend_on(obj, key_name, others):
+    """Make the evaluation of ``obj`` depend on the objects ``others`` (a cage, controls):
+    the value of its shape key ``key_name`` (the tool's result key, at 1) gets a driver that
+    stays 1 and reads each of them. A render's depsgraph then holds and animates them even
+    when they are disabled in renders, so the live handlers read their frame there. The
+    driver goes with the key."""
+    block = obj.data.shape_keys.key_blocks[key_name]
+    block.driver_remove("value")
+    others = [o for o in others if o is not None]
+    if not others:
+        return
+    driver = block.driver_add("value").driver
+    driver.type = "SCRIPTED"
+    for i, other in enumerate(others):
+        var = driver.variables.new()
+        var.name = f"source{i}"
+        var.type = "SINGLE_PROP"
+        var.targets[0].id_type = "OBJECT"
+        var.targets[0].id = other
+        var.targets[0].data_path = "location"
+    driver.expression = "1.0"

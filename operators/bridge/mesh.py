@@ -73,7 +73,8 @@ def evaluated_mesh_in(obj, into_obj, depsgraph=None):
         mesh.loop_triangles.foreach_get("vertices", tris)
     finally:
         obj_eval.to_mesh_clear()
-    M = np.array(into_obj.matrix_world.inverted() @ obj_eval.matrix_world, dtype=np.float64)
+    into_eval = into_obj.evaluated_get(depsgraph)
+    M = np.array(into_eval.matrix_world.inverted() @ obj_eval.matrix_world, dtype=np.float64)
     return X @ M[:3, :3].T + M[:3, 3], tris.reshape(-1, 3).astype(np.int64)
 
 

@@ -7,6 +7,12 @@ import numpy as np
 EULER_MODES = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}
 
 
+def evaluated(obj, depsgraph=None):
+    """``obj`` as ``depsgraph`` evaluated it (its animated settings and matrices at the frame
+    that depsgraph shows, e.g. a render's), or ``obj`` itself without a depsgraph."""
+    return obj if depsgraph is None or obj is None else obj.evaluated_get(depsgraph)
+
+
 def world_matrix(obj):
     """The object's world matrix, ``(4, 4)`` float64."""
     return np.array(obj.matrix_world, dtype=np.float64)

@@ -1,6 +1,8 @@
 """The scene: frames, render locking, timers, and which objects a depsgraph update changed."""
 
 import contextlib
+import sys
+import time
 
 import bpy
 
@@ -44,9 +46,84 @@ def mesh_objects(scene):
     return [o for o in scene.objects if o.type == "MESH"]
 
 
+def file_mesh_objects():
+    """Every mesh object of the file (a scan of them all: for loads and undo, not frames)."""
+    return [o for o in bpy.data.objects if o.type == "MESH"]
+
+
+def object_id(obj):
+    """What identifies an (original) object for this session whatever it is renamed to; a
+    duplicate has its own."""
+    return obj.session_uid
+
+
+def is_alive(obj, uid):
+    """True while the Python object ``obj`` still is the object ``uid`` names (not deleted,
+    not freed by an undo or a load)."""
+    try:
+        return obj.session_uid == uid
+    except ReferenceError:
+        return False
+
+
+def updated_objects(depsgraph):
+    """The (original) objects whose geometry a depsgraph update touched, which includes the
+    objects it brings in (a duplicate, an append): as many as the update holds, whatever the
+    file's size; objects only moved are left out."""
+    if not depsgraph.id_type_updated("OBJECT"):
+        return []
+    return [u.id.original for u in depsgraph.updates
+            if isinstance(u.id, bpy.types.Object) and u.is_updated_geometry]
+
+
+def in_view(obj, scene, depsgraph):
+    """True when ``obj`` is part of what ``depsgraph`` (of ``scene``) shows; with one scene in
+    the file, True without looking."""
+    if len(bpy.data.scenes) == 1:
+        return True
+    if depsgraph is not None:
+        return obj.evaluated_get(depsgraph).is_evaluated
+    return scene.objects.get(obj.name) is not None
+
+
+@contextlib.contextmanager
+def progress(text):
+    """Show that ``text`` (e.g. 're-binding morph of "Bar"') runs: the window manager's
+    progress cursor and the status bar where there is a window, a line on the console in
+    background runs (with the time it took)."""
+    wm = bpy.context.window_manager
+    workspace = bpy.context.workspace if bpy.context.window is not None else None
+    started = time.perf_counter()
+    if bpy.app.background:
+        print(f"LogExp Deform: {text} ...", end="", flush=True)
+    if workspace is not None:
+        workspace.status_text_set(f"LogExp Deform: {text} ...")
+    if wm is not None:
+        wm.progress_begin(0, 1)
+    done = False
+    try:
+        yield
+        done = True
+    finally:
+        if wm is not None:
+            wm.progress_end()
+        if workspace is not None:
+            workspace.status_text_set(None)
+        if bpy.app.background:
+            outcome = f"done in {time.perf_counter() - started:.1f} s" if done else "stopped"
+            print(f" {outcome}", flush=True)
+            sys.stdout.flush()
+
+
 def is_rendering():
     """True while a render job runs (frames are then evaluated for the picture)."""
     return bool(bpy.app.is_job_running("RENDER"))
+
+
+def is_render_depsgraph(depsgraph):
+    """True for the depsgraph of a render (final quality is due), False for the viewport's or
+    without one."""
+    return depsgraph is not None and depsgraph.mode == "RENDER"
 
 
 def call_later(callback, seconds):
