@@ -1,10 +1,10 @@
 """`make bench`: ``python -m scripts.bench [--only NAME] [--timeout SECONDS]``.
 
-Runs the modules morph (required), poisson, edit_blender, cage and cage_blender one after the
-other, each in a fresh interpreter, so that one's imports, threads and heap do not colour
-another's timings or memory (the machine has two shared cores). A module that does not
-import, raises, returns something else than a mapping of numbers or overruns the timeout is
-reported and the others still count.
+Runs the modules morph (required), poisson, edit_blender, cage, cage_blender and
+handlers_blender one after the other, each in a fresh interpreter, so that one's imports,
+threads and heap do not colour another's timings or memory (the machine has two shared
+cores). A module that does not import, raises, returns something else than a mapping of
+numbers or overruns the timeout is reported and the others still count.
 
 Writes .bench/results.json (every module's metrics in one flat mapping, plus
 ``openblas_coretype_set`` = 1 when OPENBLAS_CORETYPE is set) and .bench/run.json (what ran, how
@@ -33,8 +33,9 @@ from ..common.process import BENCH_DIR, REPO_ROOT, machine_speed
 
 RESULTS_FILE = os.path.join(BENCH_DIR, "results.json")
 RUN_FILE = os.path.join(BENCH_DIR, "run.json")
+# The labels in run.json; module scripts.bench.<name>
 MODULES = ("bench_morph", "bench_poisson", "bench_edit_blender", "bench_cage",
-           "bench_cage_blender")  # the labels in run.json; module scripts.bench.<name>
+           "bench_cage_blender", "bench_handlers_blender")
 REQUIRED = MODULES[0]
 DEFAULT_TIMEOUT = 1800.0  # seconds per module
 OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS",
@@ -54,6 +55,8 @@ GOALS = {
     "cage_bind_peak_mb_100k": [("<=", 600.0)],
     # The issue's bind goal, for Bind as a user presses it (bench_cage_blender).
     "cage_blender_bind_s_100k": [("<=", 10.0), ("<", "meshdeform_bind_s_100k")],
+    # Issue 13: nothing bound costs nothing, whatever the file's size.
+    "handlers_frame_change_extra_ms_20k_unbound": [("<=", 1.0)],
 }
 BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
@@ -66,6 +69,8 @@ BASELINES = {
     "cage_logexp_frame_ms_100k": ["meshdeform_frame_ms_100k"],
     "cage_blender_bind_s_100k": ["meshdeform_bind_s_100k", "cage_bind_s_100k"],
     "cage_blender_frame_ms_100k": ["meshdeform_frame_ms_100k", "cage_frame_ms_100k"],
+    "handlers_frame_change_ms_20k_unbound": ["blender_frame_change_ms_20k"],
+    "handlers_depsgraph_update_ms_20k_unbound": ["blender_depsgraph_update_ms_20k"],
 }
 OPERATORS = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b,
              ">=": lambda a, b: a >= b, ">": lambda a, b: a > b}
