@@ -11,6 +11,7 @@ def register():
     operators.register()
     ui.register()
     cli.register()
+    operators.live.start()  # finds the bound objects, now that their settings exist
 
 
 def unregister():

@@ -153,7 +153,7 @@ def on_depsgraph_update(scene, depsgraph):
     if _busy:
         return  # our own writes
     if not _scanned:
-        rescan(within_handler=True)
+        rescan()  # (the frame handler's list may change here)
     for obj in bridge.updated_objects(depsgraph):  # a duplicate or an append of a bound
         if bridge.object_id(obj) not in _bound and _is_bound(obj):  # object is bound too
             track(obj)
@@ -187,8 +187,8 @@ _handlers = (
 
 
 def register(tools):
-    """Install the handlers and drive the given runtimes; the registry of bound objects is
-    built now, or at the first update when the file cannot be read yet."""
+    """Install the handlers and drive the given runtimes (``start`` then finds what is
+    bound, once the settings are registered too)."""
     global _scanned
     for tool in tools:
         if tool not in _tools:
@@ -197,12 +197,19 @@ def register(tools):
         if fn not in handlers:
             handlers.append(fn)
     _scanned = False
+
+
+def start():
+    """Build the registry of bound objects when the add-on is enabled (its settings are
+    registered by then); while Blender starts up the file cannot be read yet, so the frame
+    handler is installed to scan at its first call (a load scans first, as a rule)."""
+    global _scanned
     try:
         rescan()
-    except AttributeError:  # bpy.data is not readable while Blender starts up
+    except AttributeError:  # bpy.data is restricted while add-ons register at start-up
         _scanned = False
         if on_frame_change not in bpy.app.handlers.frame_change_post:
-            bpy.app.handlers.frame_change_post.append(on_frame_change)  # scans at its first call
+            bpy.app.handlers.frame_change_post.append(on_frame_change)
 
 
 def unregister():

@@ -53,3 +53,9 @@ def test_unbound_objects_install_no_frame_handler_and_cause_no_scan(blender):
     assert after_copy == first  # the duplicate came in through the update, not a scan
     # Unbound again: the frame handler is gone.
     assert out["unbound_again"]["frame"] == []
+
+
+def test_enabling_the_extension_in_a_big_file_installs_no_frame_handler(blender):
+    out = blender.run("reliability_handlers.enabling_with_unbound_objects", count=2000)
+    assert out["enabled"] == [] and out["after_frames"] == [], out
+    assert out["depsgraph"] == ["on_depsgraph_update"]  # it stays, to see bound objects come

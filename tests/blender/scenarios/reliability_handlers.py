@@ -152,3 +152,21 @@ def unbound_objects_cost_no_scan(count):
     out["unbound_again"] = {"frame": _ours(handlers.frame_change_post)}
     out["factor"] = factor
     return out
+
+
+def enabling_with_unbound_objects(count):
+    """Disable the add-on, make ``count`` unbound mesh objects, enable it again: which of our
+    handlers are installed, then after a few frames."""
+    import addon_utils
+
+    addon_utils.disable(addon.NAME)
+    mesh = bpy.data.meshes.new("Shared")
+    mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    for i in range(count):
+        bpy.context.scene.collection.objects.link(bpy.data.objects.new(f"Unbound {i}", mesh))
+    addon_utils.enable(addon.NAME)
+    enabled = _ours(bpy.app.handlers.frame_change_post)
+    for f in (2, 3):
+        bpy.context.scene.frame_set(f)
+    return {"enabled": enabled, "after_frames": _ours(bpy.app.handlers.frame_change_post),
+            "depsgraph": _ours(bpy.app.handlers.depsgraph_update_post)}
