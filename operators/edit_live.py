@@ -60,7 +60,7 @@ class EditRuntime(live.Runtime):
         self._quality = {}
         self._settling = set()
         self._settle_callback = self._settle  # one object, so a timer can be moved on
-        self._frames = {}  # Object.name_full -> the world stretch the plan was built in
+        self._frames = {}  # object id -> the world stretch the plan was built in
 
     def plan_key(self, obj):
         s = obj.logexp_edit
@@ -110,7 +110,7 @@ class EditRuntime(live.Runtime):
         plan = poisson.bind(rest @ frame, faces, anchor, handles,
                             order=int(s.order), blend=BLEND[s.blend], mode=MODE[s.mode],
                             live_iterations=s.live_iterations)
-        self._frames[obj.name_full] = frame
+        self._frames[bridge.object_id(obj)] = frame
         return plan
 
     def fingerprint_parts(self, obj):
@@ -132,35 +132,39 @@ class EditRuntime(live.Runtime):
             h.bind_euler = bridge.rotation_euler(h.control)
         self.restart(obj, plan)
 
-    def handle_transforms(self, obj, frame=None):
+    def handle_transforms(self, obj, frame=None, depsgraph=None):
         """(h, 4, 4) transforms of the handles in the plan's space (the mesh's space mapped
-        by ``frame``, (3, 3), default the identity), and their rotation references."""
+        by ``frame``, (3, 3), default the identity), and their rotation references; mesh and
+        controls as ``depsgraph`` evaluated them (a render's frame)."""
         s = obj.logexp_edit
         W_bind = _matrix(s.bind_matrix)
         F = np.eye(4)
         if frame is not None:
             F[:3, :3] = frame
-        to_mesh = F @ np.linalg.inv(bridge.world_matrix(obj))
+        to_mesh = F @ np.linalg.inv(bridge.world_matrix(bridge.evaluated(obj, depsgraph)))
         transforms, references = [], []
         for h in s.handles:
             if not bridge.exists(h.control):
                 raise ValueError(f'The control object of handle "{h.vertex_group}" was '
                                  "deleted: pick another control, or Unbind")
-            C_now, C_bind = bridge.world_matrix(h.control), _matrix(h.bind_matrix)
+            control = bridge.evaluated(h.control, depsgraph)
+            C_now, C_bind = bridge.world_matrix(control), _matrix(h.bind_matrix)
             _check_control_scale(h, C_bind, at_bind=True)
             _check_control_scale(h, C_now)
             T = to_mesh @ C_now @ np.linalg.inv(C_bind) @ W_bind @ np.linalg.inv(F)
             transforms.append(T)
-            references.append(self._channel_reference(obj, h, F)
-                              if bridge.rotates_in_euler(h.control)
+            references.append(self._channel_reference(obj, h, F, depsgraph)
+                              if bridge.rotates_in_euler(control)
                               else np.array(h.last_log, dtype=np.float64))
         return np.array(transforms), np.array(references)
 
     @staticmethod
-    def _channel_reference(obj, handle, frame=np.eye(4)):
+    def _channel_reference(obj, handle, frame=np.eye(4), depsgraph=None):
         """Rotation vector of the handle's turn as its Euler channels tell it (whole turns
-        kept), expressed in the mesh's space mapped by ``frame`` (4, 4)."""
-        control = handle.control
+        kept), expressed in the mesh's space mapped by ``frame`` (4, 4); control and mesh as
+        ``depsgraph`` evaluated them."""
+        control = bridge.evaluated(handle.control, depsgraph)
+        obj = bridge.evaluated(obj, depsgraph)
         start = np.array(handle.bind_euler, dtype=np.float64)
         end = np.array(bridge.rotation_euler(control), dtype=np.float64)
         steps = int(np.ceil(np.abs(end - start).max() / _EULER_STEP)) + 2
@@ -175,45 +179,55 @@ class EditRuntime(live.Runtime):
             else np.eye(3)
         return R_frame @ (rotations[0] @ body)
 
-    def inputs(self, obj):
+    def inputs(self, obj, depsgraph=None):
         s = obj.logexp_edit
-        mats = [bridge.world_matrix(obj)] + [bridge.world_matrix(h.control) if h.control
-                                             else np.zeros((4, 4)) for h in s.handles]
-        channels = [bridge.rotation_euler(h.control) if h.control else () for h in s.handles]
+        controls = [bridge.evaluated(h.control, depsgraph) for h in s.handles]
+        mats = [bridge.world_matrix(bridge.evaluated(obj, depsgraph))] + [
+            bridge.world_matrix(c) if c else np.zeros((4, 4)) for c in controls]
+        channels = [bridge.rotation_euler(c) if c else () for c in controls]
         return (np.array(mats), tuple(channels), s.blend, s.mode, s.live_iterations)
 
-    def evaluate(self, obj, plan=None, inputs=None, live_quality=False):
-        """Positions at final quality (Bake, Apply, renders), or at live quality."""
+    def evaluate(self, obj, plan=None, inputs=None, live_quality=False, depsgraph=None):
+        """Positions at final quality (Bake, Apply, renders), or at live quality; mesh and
+        controls as ``depsgraph`` evaluated them (without one, as they are)."""
         plan = plan or self.get_plan(obj)
         s = obj.logexp_edit
         plan.blend = BLEND[s.blend]
         plan.mode = MODE[s.mode]
         plan.live_iterations = s.live_iterations
-        frame = self._frames[obj.name_full]
+        frame = self._frames[bridge.object_id(obj)]
         bridge.check_world_stretch(obj, frame)
-        transforms, references = self.handle_transforms(obj, frame)
+        transforms, references = self.handle_transforms(obj, frame, depsgraph)
         X = plan.evaluate(transforms, rotation_reference=references,
                           iterations=plan.live_iterations if live_quality else None)
         X = X @ np.linalg.inv(frame)
         for h, log in zip(s.handles, plan.handle_logs):
             h.last_log = tuple(float(v) for v in log)
-        self._quality[obj.name_full] = self._describe(plan, live_quality)
+        self._quality[bridge.object_id(obj)] = self._describe(plan, live_quality)
         return X
 
-    def evaluate_live(self, obj, inputs):
-        quick = obj.logexp_edit.mode == "ARAP" and not bridge.is_rendering()
-        X = self.evaluate(obj, inputs=inputs, live_quality=quick)
+    def evaluate_live(self, obj, inputs, depsgraph=None):
+        quick = obj.logexp_edit.mode == "ARAP" and not bridge.is_rendering() \
+            and not bridge.is_render_depsgraph(depsgraph)
+        X = self.evaluate(obj, inputs=inputs, live_quality=quick, depsgraph=depsgraph)
         if quick:
-            self._settling.add(obj.name_full)
+            self._settling.add(bridge.object_id(obj))
             bridge.call_later(self._settle_callback, SETTLE_SECONDS)
+        else:
+            self._settling.discard(bridge.object_id(obj))
         return X
+
+    def final_due(self, obj, depsgraph):
+        """A render of a frame the viewport shows at live quality solves it again, final."""
+        return (bridge.is_render_depsgraph(depsgraph)
+                and bridge.object_id(obj) in self._settling)
 
     def _settle(self):
         """Timer: the controls have been still, so solve the shown frames at final quality.
         Objects whose inputs changed since are left to their next update."""
-        names, self._settling = self._settling, set()
-        for name in names:
-            obj = bridge.object_named(name)
+        uids, self._settling = self._settling, set()
+        for uid in uids:
+            obj = live.tracked(uid)
             if obj is None or not obj.logexp_edit.bound:
                 continue
             try:
@@ -234,14 +248,14 @@ class EditRuntime(live.Runtime):
 
     def quality(self, obj):
         """What the shown result is (for the panel): live or final, and its iterations."""
-        return self._quality.get(obj.name_full, "")
+        return self._quality.get(bridge.object_id(obj), "")
 
     def forget(self, obj=None):
         super().forget(obj)
         if obj is None:
             self._quality.clear()
         else:
-            self._quality.pop(obj.name_full, None)
+            self._quality.pop(bridge.object_id(obj), None)
 
     def restart(self, obj, plan):
         """Forget the handles' last rotation vectors: turns are tracked afresh from Bind."""
@@ -250,6 +264,9 @@ class EditRuntime(live.Runtime):
 
     def watched(self, obj):
         return {h.control.name for h in obj.logexp_edit.handles if h.control is not None}
+
+    def sources(self, obj):
+        return [h.control for h in obj.logexp_edit.handles if h.control is not None]
 
 
 runtime = EditRuntime()

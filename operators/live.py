@@ -4,7 +4,9 @@ Each tool (morph, edit, cage) is a ``Runtime`` subclass; ``operators.register`` 
 instance of each to ``register``. A runtime knows:
 
 - ``bound_objects(scene)``: the objects it drives;
-- ``apply(obj)``: evaluate and write the result, returning False when skipped;
+- ``apply(obj, depsgraph)``: evaluate and write the result, returning False when skipped;
+  the inputs of the frame (animated settings, control matrices, the cage) are read as
+  ``depsgraph`` evaluated them, so a render's own depsgraph renders its own frame;
 - ``watched(obj)``: names of other objects whose change must re-evaluate ``obj`` (control
   objects, cages), or an empty set;
 - ``forget(obj=None)``: drop cached plans (after load and undo everything is rebuilt lazily).
@@ -12,6 +14,12 @@ instance of each to ``register``. A runtime knows:
 Handlers are ``@persistent`` so they survive file loads. A frame change and the depsgraph
 update it causes would both evaluate: tools skip work when their inputs did not change
 (see ``unchanged``).
+
+The handlers never scan the file: the bound objects are kept in a registry (by session id,
+so a rename keeps them) that Bind and Unbind maintain, that a full scan rebuilds once after a
+load, an undo or a redo, and that the depsgraph handler extends with the bound objects an
+update brings in (a duplicate, an append). The frame handler is installed only while the
+registry holds something; the depsgraph handler looks only at what an update touched.
 """
 
 import bpy
@@ -23,13 +31,16 @@ from . import bridge, plans
 
 _tools = []
 _busy = False
-_last_inputs = {}  # (tool name, object) -> inputs of the last evaluation
+_last_inputs = {}  # (tool name, object id) -> inputs of the last evaluation
+_bound = {}  # object id -> Object: the objects some tool drives
+_scanned = False  # whether _bound was built since the add-on was enabled
+scans = 0  # full scans of the file's objects so far (for tests: frames never scan)
 
 
 def unchanged(tool_name, obj, inputs):
     """True when ``inputs`` (a tuple or an array) equal those of the last evaluation of
     ``obj`` by this tool; records them otherwise."""
-    key = (tool_name, obj.name_full)
+    key = (tool_name, bridge.object_id(obj))
     previous = _last_inputs.get(key)
     same = previous is not None and _equal(previous, inputs)
     if not same:
@@ -39,7 +50,7 @@ def unchanged(tool_name, obj, inputs):
 
 def same_as_last(tool_name, obj, inputs):
     """True when ``inputs`` equal those of the last evaluation of ``obj`` (records nothing)."""
-    previous = _last_inputs.get((tool_name, obj.name_full))
+    previous = _last_inputs.get((tool_name, bridge.object_id(obj)))
     return previous is not None and _equal(previous, inputs)
 
 
@@ -48,7 +59,7 @@ def invalidate(tool_name=None, obj=None):
     if tool_name is None:
         _last_inputs.clear()
         return
-    _last_inputs.pop((tool_name, obj.name_full), None)
+    _last_inputs.pop((tool_name, bridge.object_id(obj)), None)
 
 
 def _equal(a, b):
@@ -70,22 +81,83 @@ def result_keys(obj):
             if tool.settings(obj).bound and tool.settings(obj).result_key}
 
 
-def _run(tool, obj):
+def _run(tool, obj, depsgraph=None):
     global _busy
     if _busy:
         return False
     _busy = True
     try:
-        return tool.apply(obj)
+        return tool.apply(obj, depsgraph)
     finally:
         _busy = False
 
 
+def _is_bound(obj):
+    return obj.type == "MESH" and any(tool.settings(obj).bound for tool in _tools)
+
+
+def track(obj):
+    """Bind: ``obj`` is driven from now on."""
+    _bound[bridge.object_id(obj)] = obj
+    _install_frame_handler()
+
+
+def untrack(obj):
+    """Unbind: ``obj`` is no longer driven once no tool has it bound."""
+    if not _is_bound(obj):
+        _bound.pop(bridge.object_id(obj), None)
+        _install_frame_handler()
+
+
+def rescan(within_handler=False):
+    """Rebuild the registry from every object of the file (after a load, an undo, a redo,
+    or when the add-on is enabled)."""
+    global _scanned, scans
+    _bound.clear()
+    for obj in bridge.file_mesh_objects():
+        if _is_bound(obj):
+            _bound[bridge.object_id(obj)] = obj
+    _scanned = True
+    scans += 1
+    _install_frame_handler(remove=not within_handler)
+
+
+def _install_frame_handler(remove=True):
+    """The frame handler runs while something is bound. It is not removed while a handler
+    runs (Blender would then skip the handler after it), only at the next change."""
+    handlers = bpy.app.handlers.frame_change_post
+    if _bound and on_frame_change not in handlers:
+        handlers.append(on_frame_change)
+    elif not _bound and remove:
+        while on_frame_change in handlers:
+            handlers.remove(on_frame_change)
+
+
+def live_objects(scene, depsgraph=None):
+    """The bound objects ``scene`` (its ``depsgraph``) shows, from the registry."""
+    if not _scanned:
+        rescan(within_handler=True)
+    found = []
+    for uid, obj in list(_bound.items()):
+        if not bridge.is_alive(obj, uid):
+            del _bound[uid]  # deleted, or freed by an undo that the next scan catches
+        elif bridge.in_view(obj, scene, depsgraph):
+            found.append(obj)
+    return found
+
+
+def tracked(uid):
+    """The bound object of this id (``bridge.object_id``), or None."""
+    obj = _bound.get(uid)
+    return obj if obj is not None and bridge.is_alive(obj, uid) else None
+
+
 @persistent
 def on_frame_change(scene, depsgraph=None):
+    objects = live_objects(scene, depsgraph)
     for tool in _tools:
-        for obj in tool.bound_objects(scene):
-            _run(tool, obj)
+        for obj in tool.bound_objects(scene, objects):
+            _run(tool, obj, depsgraph)
         tool.frame_written()
 
 
@@ -93,15 +165,23 @@ def on_frame_change(scene, depsgraph=None):
 def on_depsgraph_update(scene, depsgraph):
     if _busy:
         return  # our own writes
+    if not _scanned:
+        rescan()  # (the frame handler's list may change here)
+    for obj in bridge.updated_objects(depsgraph):  # a duplicate or an append of a bound
+        if bridge.object_id(obj) not in _bound and _is_bound(obj):  # object is bound too
+            track(obj)
+    if not _bound:
+        return
     changed = bridge.changed_objects(depsgraph)
     if not changed:
         return
+    objects = live_objects(scene, depsgraph)
     for tool in _tools:
-        for obj in tool.bound_objects(scene):
+        for obj in tool.bound_objects(scene, objects):
             if obj.name in changed:
                 tool.data_changed(obj)
             if tool.watched(obj) & changed:
-                _run(tool, obj)
+                _run(tool, obj, depsgraph)
 
 
 @persistent
@@ -110,10 +190,10 @@ def on_load(*_args):
     bridge.clear_caches()
     for tool in _tools:
         tool.forget()
+    rescan()
 
 
 _handlers = (
-    (bpy.app.handlers.frame_change_post, on_frame_change),
     (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
     (bpy.app.handlers.load_post, on_load),
     (bpy.app.handlers.undo_post, on_load),
@@ -122,23 +202,42 @@ _handlers = (
 
 
 def register(tools):
-    """Install the handlers and drive the given runtimes."""
+    """Install the handlers and drive the given runtimes (``start`` then finds what is
+    bound, once the settings are registered too)."""
+    global _scanned
     for tool in tools:
         if tool not in _tools:
             _tools.append(tool)
     for handlers, fn in _handlers:
         if fn not in handlers:
             handlers.append(fn)
+    _scanned = False
+
+
+def start():
+    """Build the registry of bound objects when the add-on is enabled (its settings are
+    registered by then); while Blender starts up the file cannot be read yet, so the frame
+    handler is installed to scan at its first call (a load scans first, as a rule)."""
+    global _scanned
+    try:
+        rescan()
+    except AttributeError:  # bpy.data is restricted while add-ons register at start-up
+        _scanned = False
+        if on_frame_change not in bpy.app.handlers.frame_change_post:
+            bpy.app.handlers.frame_change_post.append(on_frame_change)
 
 
 def unregister():
-    for handlers, fn in _handlers:
+    global _scanned
+    for handlers, fn in _handlers + ((bpy.app.handlers.frame_change_post, on_frame_change),):
         while fn in handlers:
             handlers.remove(fn)
     for tool in _tools:
         tool.forget()
     _tools.clear()
     _last_inputs.clear()
+    _bound.clear()
+    _scanned = False
 
 
 def on_setting_changed(settings, context):
@@ -218,14 +317,16 @@ class Runtime:
 
     A subclass names the tool (``tool = "edit"``), its settings on Object
     (``attr = "logexp_edit"``), its result shape key (``result_name``) and supplies
-    ``plan_key(obj)`` (the settings the plan depends on), ``build_plan(obj)``,
-    ``inputs(obj)`` (what a frame depends on besides the plan) and
-    ``evaluate(obj, plan=None, inputs=None)`` (positions; it may reuse what ``inputs`` read);
-    optionally ``check_object(obj)`` / ``check_data(obj)`` (more checks),
-    ``watched(obj)``, ``evaluate_live(obj, inputs)`` (a cheaper quality for viewport
-    updates), ``note(obj)`` (a message after a good frame, e.g. fallbacks
-    the core reported), ``on_bind(obj, plan)`` (tool state saved at Bind) and
-    ``restart(obj, plan)`` (drop state carried between frames before a bake).
+    ``plan_key(obj)`` (what the plan depends on), ``build_plan(obj)``,
+    ``inputs(obj, depsgraph=None)`` (what a frame depends on besides the plan, as the
+    depsgraph evaluated it; the objects themselves without one) and
+    ``evaluate(obj, plan=None, inputs=None, depsgraph=None)`` (positions; it may reuse what
+    ``inputs`` read); optionally ``check_object(obj)`` / ``check_data(obj)`` (more checks),
+    ``watched(obj)`` and ``sources(obj)``, ``evaluate_live(obj, inputs, depsgraph)`` (a
+    cheaper quality for viewport updates) with ``final_due(obj, depsgraph)``, ``note(obj)``
+    (a message after a good frame, e.g. fallbacks the core reported), ``on_bind(obj, plan)``
+    (tool state saved at Bind) and ``restart(obj, plan)`` (drop state carried between frames
+    before a bake).
 
     What a plan was built from is its fingerprint (``operators.plans``): the parts that
     ``fingerprint_parts(obj)`` lists (the topology here; each tool adds the keys, basis and
@@ -245,8 +346,9 @@ class Runtime:
     edit_mode_message = "Leave Edit Mode first"
 
     def __init__(self):
-        self._plans = {}
-        self._status = {}
+        self._plans = {}  # object id -> (plan key, plan)
+        self._status = {}  # object id -> message
+        self.builds = 0  # plans built by get_plan (re-binds after a load, an undo, a change)
         self._dirty = set()  # objects whose data changed since their costly parts were read
         self._stale = {}  # object -> the message of a costly part found changed
         self._wrote = set()  # objects this tool wrote since the last depsgraph update
@@ -278,10 +380,10 @@ class Runtime:
     def build_plan(self, obj):
         raise NotImplementedError
 
-    def inputs(self, obj):
+    def inputs(self, obj, depsgraph=None):
         raise NotImplementedError
 
-    def evaluate(self, obj, plan=None, inputs=None):
+    def evaluate(self, obj, plan=None, inputs=None, depsgraph=None):
         raise NotImplementedError
 
     def watched(self, obj):
@@ -295,13 +397,23 @@ class Runtime:
             f'The mesh of "{obj.name}" changed since Bind (vertices or faces added, '
             "removed or sorted): press Bind again")]
 
-    def evaluate_live(self, obj, inputs):
+    def sources(self, obj):
+        """The other objects whose animation the result reads (the control objects, the
+        cage), for the render's depsgraph to hold them."""
+        return []
+
+    def evaluate_live(self, obj, inputs, depsgraph=None):
         """Positions for a viewport update (``apply``); tools with a cheaper live quality
-        override it, ``evaluate`` stays the final quality that Bake and Apply use."""
-        return self.evaluate(obj, inputs=inputs)
+        override it, ``evaluate`` stays the final quality that Bake, Apply and renders use."""
+        return self.evaluate(obj, inputs=inputs, depsgraph=depsgraph)
 
     def note(self, obj):
         return ""
+
+    def final_due(self, obj, depsgraph):
+        """True when the key holds a cheaper quality than ``depsgraph`` (a render's) needs,
+        so unchanged inputs must still be evaluated again."""
+        return False
 
     def on_bind(self, obj, plan):
         pass
@@ -316,17 +428,17 @@ class Runtime:
 
     def status(self, obj):
         """Why the last evaluation was skipped, or ""."""
-        return self._status.get(obj.name_full, "")
+        return self._status.get(bridge.object_id(obj), "")
 
     def set_status(self, obj, message):
         if message:
-            self._status[obj.name_full] = message
+            self._status[bridge.object_id(obj)] = message
         else:
-            self._status.pop(obj.name_full, None)
+            self._status.pop(bridge.object_id(obj), None)
 
     def notes(self, obj):
         """The bound plan's warnings (e.g. faces left out), or []."""
-        hit = self._plans.get(obj.name_full)
+        hit = self._plans.get(bridge.object_id(obj))
         return list(getattr(hit[1], "warnings", [])) if hit else []
 
     def forget(self, obj=None):
@@ -338,8 +450,8 @@ class Runtime:
             self._wrote.clear()
         else:
             for state in (self._plans, self._status, self._stale):
-                state.pop(obj.name_full, None)
-            self._dirty.discard(obj.name_full)
+                state.pop(bridge.object_id(obj), None)
+            self._dirty.discard(bridge.object_id(obj))
             invalidate(self.tool, obj)
 
     # ------------------------------------------------------------ what the plan is from
@@ -347,10 +459,10 @@ class Runtime:
     def data_changed(self, obj):
         """The depsgraph reported ``obj``'s data changed: read its costly parts (groups)
         again before the next evaluation, unless the change was this tool's own write."""
-        if obj.name_full in self._wrote:
-            self._wrote.discard(obj.name_full)
+        if bridge.object_id(obj) in self._wrote:
+            self._wrote.discard(bridge.object_id(obj))
         else:
-            self._dirty.add(obj.name_full)
+            self._dirty.add(bridge.object_id(obj))
 
     def frame_written(self):
         """After a frame change: its writes cause no depsgraph update to discount."""
@@ -361,8 +473,8 @@ class Runtime:
         rebuilt for changed settings)."""
         self.settings(obj).fingerprint = plans.dumps(
             plans.fingerprint(self.fingerprint_parts(obj)))
-        self._dirty.discard(obj.name_full)
-        self._stale.pop(obj.name_full, None)
+        self._dirty.discard(bridge.object_id(obj))
+        self._stale.pop(bridge.object_id(obj), None)
 
     def check_shared(self, obj):
         """ValueError when the object's mesh is also another object's (a linked duplicate):
@@ -386,7 +498,7 @@ class Runtime:
         saved = plans.loads(self.settings(obj).fingerprint)
         if saved is None:  # bound before fingerprints: the topology test of get_plan only
             return
-        name = obj.name_full
+        name = bridge.object_id(obj)
         if name in self._stale:
             raise ValueError(self._stale[name])
         costly = costly or name in self._dirty
@@ -401,12 +513,12 @@ class Runtime:
             raise ValueError(message)
 
     def remember(self, obj, plan):
-        self._plans[obj.name_full] = (self.plan_key(obj), plan)
+        self._plans[bridge.object_id(obj)] = (self.plan_key(obj), plan)
         invalidate(self.tool, obj)
 
     def cached(self, obj):
         """The cached plan if it still fits the object's settings and topology, else None."""
-        hit = self._plans.get(obj.name_full)
+        hit = self._plans.get(bridge.object_id(obj))
         return hit[1] if hit is not None and hit[0] == self.plan_key(obj) else None
 
     def rebuild(self, obj):
@@ -418,43 +530,50 @@ class Runtime:
         load; ValueError when what it is built from changed since Bind."""
         plan = self.cached(obj)
         if plan is not None:
-            if self._checked != obj.name_full:
+            if self._checked != bridge.object_id(obj):
                 self.check_current(obj)
             return plan
-        settings_changed = obj.name_full in self._plans  # else a load or an undo
+        settings_changed = bridge.object_id(obj) in self._plans  # else a load or an undo
         self.check_current(obj, costly=True)
         if bridge.topology_text(obj.data) != self.settings(obj).signature:
             raise ValueError(f'The mesh of "{obj.name}" changed since Bind (vertices or faces '
                              "added or removed): press Bind again")
-        plan = self.rebuild(obj)
+        with bridge.progress(f're-binding {self.tool} of "{obj.name}"'):
+            plan = self.rebuild(obj)
+        self.builds += 1
         self.remember(obj, plan)
         if settings_changed or not self.settings(obj).fingerprint:
             self.save_fingerprint(obj)
         return plan
 
-    def bound_objects(self, scene):
-        return [o for o in bridge.mesh_objects(scene) if self.settings(o).bound]
+    def bound_objects(self, scene, objects=None):
+        """The objects of ``scene`` this tool drives (among ``objects``, the registry's)."""
+        objects = live_objects(scene) if objects is None else objects
+        return [o for o in objects if self.settings(o).bound]
 
-    def apply(self, obj):
-        """Evaluate a bound object into its result key; returns False when skipped."""
+    def apply(self, obj, depsgraph=None):
+        """Evaluate a bound object into its result key; returns False when skipped. With a
+        depsgraph (the handlers'), the frame's inputs are read as it evaluated them; the
+        result goes into the original's key, which that depsgraph then shows."""
         name = self.settings(obj).result_key
         points = bridge.key_point_count(obj, name)
         if points is None:
-            self._status[obj.name_full] = "The result shape key was removed: press Bind again"
+            self.set_status(obj, "The result shape key was removed: press Bind again")
             return False
         if bridge.vertex_count(obj) != points:
-            self._status[obj.name_full] = "The mesh changed since Bind: press Bind again"
+            self.set_status(obj, "The mesh changed since Bind: press Bind again")
             return False
         try:
             if self.cached(obj) is not None:
                 self.check_current(obj)  # before the inputs: a stale plan is never kept
-                self._checked = obj.name_full
-            inputs = self.inputs(obj)
-            if self.cached(obj) is not None and unchanged(self.tool, obj, inputs):
+                self._checked = bridge.object_id(obj)
+            inputs = self.inputs(obj, depsgraph)
+            if self.cached(obj) is not None and unchanged(self.tool, obj, inputs) \
+                    and not self.final_due(obj, depsgraph):
                 return False  # same plan, same inputs: the key already holds this result
-            X = self.evaluate_live(obj, inputs)
+            X = self.evaluate_live(obj, inputs, depsgraph)
         except ValueError as err:
-            self._status[obj.name_full] = str(err)
+            self.set_status(obj, str(err))
             invalidate(self.tool, obj)
             return False
         finally:
@@ -467,19 +586,21 @@ class Runtime:
         """Write positions into the object's result key (a change of the tool's own, which
         ``data_changed`` does not count as the user's)."""
         bridge.write_key(obj, self.settings(obj).result_key, X)
-        self._wrote.add(obj.name_full)
+        self._wrote.add(bridge.object_id(obj))
 
     def bind(self, context, obj, plan):
         """Make the result key, save the bind state with the file, cache the plan and show
         the first result."""
         s = self.settings(obj)
         s.result_key, s.created_basis = bridge.result_key(obj, self.result_name)
+        bridge.depend_on(obj, s.result_key, self.sources(obj))
         self.on_bind(obj, plan)
         s.signature = bridge.topology_text(obj.data)
         self.save_fingerprint(obj)
         s.bound = True
         bridge.lock_interface_for_render(context.scene)
         self.remember(obj, plan)
+        track(obj)
         self.apply(obj)
 
     def unbind(self, obj):
@@ -493,3 +614,4 @@ class Runtime:
         s.created_basis = False
         s.fingerprint = ""
         self.forget(obj)
+        untrack(obj)

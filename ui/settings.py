@@ -84,7 +84,8 @@ class LOGEXP_PG_key_state(bpy.types.PropertyGroup):
     key: StringProperty(description="The key's name at Bind")
     checksum: StringProperty(description="CRC-32 of its coordinates: finds it after a rename")
     mute: BoolProperty()
-    value: FloatProperty()
+    value: FloatProperty(min=-10.0, max=10.0,  # a shape key value's own hard range
+                         description="Its value at Bind")
 
 
 class LOGEXP_PG_morph(_BoundTool, bpy.types.PropertyGroup):

@@ -17,7 +17,8 @@ Every public name of the rooms is also a name of this package (``bridge.triangle
 """
 
 from .anim import (TRANSFORM_CHANNELS, add_slider, animated_channels, copy_keyframes,
-                   is_animated, key_property, key_transforms, keyed_frames, property_path,
+                   depend_on, is_animated, key_property, key_transforms, keyed_frames,
+                   property_path,
                    sample_basis_matrices, transform_fcurves)
 from .cache import (add_mesh_cache, cache_file_name, cache_paths, check_cache_path,
                     default_cache_path, mesh_cache_modifiers, point_cache_writer,
@@ -35,10 +36,12 @@ from .mesh import (clear_caches, counts, curve_points, evaluated_mesh_in, evalua
                    topology_signature, topology_text, triangle_polygons, triangles, vertex_count,
                    vertex_positions)
 from .objects import (EULER_MODES, add_mesh_object, basis_matrix, check_world_stretch,
-                      euler_matrices, exists, is_linked, make_active, make_single_user,
-                      mesh_users, object_named, objects_using, rotates_in_euler,
-                      rotation_euler, select_only, select_pose_bone, world_matrix,
-                      world_stretch)
+                      euler_matrices, evaluated, exists, is_linked, make_active,
+                      make_single_user, mesh_users, object_named, objects_using,
+                      rotates_in_euler, rotation_euler, select_only, select_pose_bone,
+                      world_matrix, world_stretch)
 from .rollback import all_or_nothing
-from .scene import (call_later, changed_objects, is_rendering, kept_frame,
-                    lock_interface_for_render, mesh_objects, set_frame, set_frame_range)
+from .scene import (call_later, changed_objects, file_mesh_objects, in_view, is_alive,
+                    is_render_depsgraph, is_rendering, kept_frame, lock_interface_for_render,
+                    mesh_objects, object_id, progress, set_frame, set_frame_range,
+                    updated_objects)

@@ -1,7 +1,8 @@
 """`make bench`: ``python -m scripts.bench [--only NAME] [--timeout SECONDS]``.
 
-Runs the modules morph (required), poisson, edit_blender, cage, cage_blender and
-pointcache_blender one after the other, each in a fresh interpreter, so that one's imports,
+Runs the modules morph (required), poisson, edit_blender, cage, cage_blender,
+pointcache_blender and handlers_blender one after the other, each in a fresh interpreter, so
+that one's imports,
 threads and heap do not colour another's timings or memory (the machine has two shared
 cores). A module that does not import, raises, returns something else than a mapping of
 numbers or overruns the timeout is reported and the others still count.
@@ -33,8 +34,10 @@ from ..common.process import BENCH_DIR, REPO_ROOT, machine_speed
 
 RESULTS_FILE = os.path.join(BENCH_DIR, "results.json")
 RUN_FILE = os.path.join(BENCH_DIR, "run.json")
+# The labels in run.json; module scripts.bench.<name>
 MODULES = ("bench_morph", "bench_poisson", "bench_edit_blender", "bench_cage",
-           "bench_cage_blender", "bench_pointcache_blender")  # labels in run.json; module
+           "bench_cage_blender", "bench_pointcache_blender",
+           "bench_handlers_blender")  # labels in run.json; module
 # scripts.bench.<name without "bench_">
 REQUIRED = MODULES[0]
 DEFAULT_TIMEOUT = 1800.0  # seconds per module
@@ -58,6 +61,8 @@ GOALS = {
     # Issue 13 row 11: a streamed bake does not grow with the frame count.
     "pointcache_bake_peak_mb_90k_400": [("<=", 300.0),
                                         ("<", "pointcache_inmemory_peak_mb_90k_400")],
+    # Issue 13: nothing bound costs nothing, whatever the file's size.
+    "handlers_frame_change_extra_ms_20k_unbound": [("<=", 1.0)],
 }
 BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
@@ -72,6 +77,8 @@ BASELINES = {
     "cage_blender_bind_s_100k": ["meshdeform_bind_s_100k", "cage_bind_s_100k"],
     "cage_blender_frame_ms_100k": ["meshdeform_frame_ms_100k", "cage_frame_ms_100k"],
     "pointcache_bake_peak_mb_90k_400": ["pointcache_inmemory_peak_mb_90k_400"],
+    "handlers_frame_change_ms_20k_unbound": ["blender_frame_change_ms_20k"],
+    "handlers_depsgraph_update_ms_20k_unbound": ["blender_depsgraph_update_ms_20k"],
 }
 OPERATORS = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b,
              ">=": lambda a, b: a >= b, ">": lambda a, b: a > b}
