@@ -395,7 +395,7 @@ class Runtime:
         return [plans.Part(
             "topology", lambda: bridge.topology_buffer(obj.data),
             f'The mesh of "{obj.name}" changed since Bind (vertices or faces added, '
-            "removed or sorted): press Bind again")]
+            "removed or sorted): press Bind again", costly=True)]
 
     def sources(self, obj):
         """The other objects whose animation the result reads (the control objects, the
@@ -457,7 +457,7 @@ class Runtime:
     # ------------------------------------------------------------ what the plan is from
 
     def data_changed(self, obj):
-        """The depsgraph reported ``obj``'s data changed: read its costly parts (groups)
+        """The depsgraph reported ``obj``'s data changed: read its costly parts
         again before the next evaluation, unless the change was this tool's own write."""
         if bridge.object_id(obj) in self._wrote:
             self._wrote.discard(bridge.object_id(obj))

@@ -131,7 +131,7 @@ class MorphRuntime(live.Runtime):
         names = set(bridge.shape_key_names(obj))
         read_basis = obj.logexp_morph.mode == "BLEND"
         for role, name in self._roles(obj):
-            parts.append(plans.key_part(obj, name, f'The {role} key "{name}"'))
+            parts += plans.key_part(obj, name, f'The {role} key "{name}"')
             if name not in names:
                 continue
             relative = bridge.relative_key_name(obj, name)
@@ -142,10 +142,10 @@ class MorphRuntime(live.Runtime):
                 "press Bind again"))
             if relative not in (name, reference):
                 read_basis = True
-                parts.append(plans.key_part(obj, relative, f'The key "{relative}" (the {role} key '
-                                       f'"{name}" is Relative To it)'))
+                parts += plans.key_part(obj, relative, f'The key "{relative}" (the {role} key '
+                                        f'"{name}" is Relative To it)')
         if read_basis and reference is not None:
-            parts.append(plans.key_part(obj, reference, f'The basis "{reference}"'))
+            parts += plans.key_part(obj, reference, f'The basis "{reference}"')
         for item in obj.logexp_morph.constraints:
             if item.vertex_group:
                 parts += plans.group_parts(obj, item.vertex_group)

@@ -5,10 +5,12 @@ A tool lists the parts of the object's data its plan reads (``Runtime.fingerprin
 the topology, the keys or the basis, the vertex groups, and whatever else a tool adds (a
 world matrix, say). Each part is a ``Part``: a stable label, a reader, and the words to show
 when it no longer matches. The fingerprint is ``{label: crc32}``; ``stale`` names the first
-part that changed. Parts marked ``costly`` (vertex-group weights: Blender has no bulk read
-of them) are read at Bind, when a plan is rebuilt after a load or an undo, and after the
-depsgraph reported the object's data changed; the others on every evaluation (a CRC-32 of
-float32 buffers read with ``foreach_get``).
+part that changed. Parts marked ``costly`` (coordinates, topology, vertex-group weights:
+what costs a read of the whole mesh) are read at Bind, when a plan is rebuilt after a load
+or an undo, and after the depsgraph reported the object's data changed by something else
+than the tool's own write (a sculpt stroke, Edit Mode, a weight edit, a script); the others
+(does a key or group of that name still exist, what is it Relative To) on every
+evaluation, so playing a bound object back reads no coordinates.
 
 The parts tools share (a key, the basis, a vertex group) are made here; what they read,
 ``bridge`` reads.
@@ -73,17 +75,20 @@ def stale(parts, saved, costly=True):
 
 
 def key_part(obj, name, what):
-    """The coordinates of shape key ``name``; ``what`` names it in messages."""
-    return Part(f'key "{name}"', lambda: bridge.key_buffer(obj, name),
-                f"{what} was edited since Bind: press Bind again",
-                f"{what} was renamed or removed since Bind: choose it again and press Bind")
+    """Shape key ``name``: that it exists (cheap) and its coordinates (costly); ``what``
+    names it in messages. Returns a list of parts."""
+    gone = f"{what} was renamed or removed since Bind: choose it again and press Bind"
+    return [Part(f'has key "{name}"',
+                 lambda: True if name in bridge.shape_key_names(obj) else None, gone, gone),
+            Part(f'key "{name}"', lambda: bridge.key_buffer(obj, name),
+                 f"{what} was edited since Bind: press Bind again", gone, costly=True)]
 
 
 def basis_part(obj):
     """The basis a tool starts from (the reference key, or the mesh without keys)."""
     return Part("basis", lambda: bridge.rest_buffer(obj),
                 f'The basis of "{obj.name}" was edited since Bind (vertices moved): press Bind '
-                "again")
+                "again", costly=True)
 
 
 def group_parts(obj, group):

@@ -229,14 +229,18 @@ def blender_part(folder):
     out["morph_blender_handler_ms_100k"] = P.stats([1e3 * (b - a)
                                                     for a, b in zip(marks[0::2], marks[1::2])])
     out["morph_blender_readback_ms_100k"] = P.stats(readback)
-    # What each frame pays to know the plan is not stale (topology and keys checksummed).
+    # What each frame pays to know the plan is not stale (the keys' names: coordinates and
+    # topology are checksummed only after the depsgraph reported a change of the object's
+    # data), and what that full check costs.
     runtime = importlib.import_module(B.PACKAGE + ".operators.morph_live").runtime
-    checks = []
-    for _ in BLENDER_FRAMES:
-        t0 = time.perf_counter()
-        runtime.check_current(obj)
-        checks.append(1e3 * (time.perf_counter() - t0))
-    out["morph_blender_plan_check_ms_100k"] = P.stats(checks)
+    for metric, costly in (("morph_blender_plan_check_ms_100k", False),
+                           ("morph_blender_plan_check_full_ms_100k", True)):
+        checks = []
+        for _ in BLENDER_FRAMES:
+            t0 = time.perf_counter()
+            runtime.check_current(obj, costly=costly)
+            checks.append(1e3 * (time.perf_counter() - t0))
+        out[metric] = P.stats(checks)
     return {"stats": out, "notes": notes}
 
 

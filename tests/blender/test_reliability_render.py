@@ -45,5 +45,5 @@ def check_render(out):
 
 @pytest.mark.parametrize("tool", ["morph", "morph_blend", "edit", "cage", "cage_hidden"])
 def test_animation_render_shows_every_frame_like_its_still(blender, tmp_path, tool):
-    out = blender.run(f"reliability_render.render_{tool}", out=str(tmp_path))
+    out = blender.run("reliability_render.render", out=str(tmp_path), tool=tool)
     check_render(out)

@@ -133,3 +133,10 @@ def render_cage(out, hidden=False):
 def render_cage_hidden(out):
     """The cage disabled in renders: the render's depsgraph must still animate it."""
     return render_cage(out, hidden=True)
+
+
+def render(out, tool):
+    """The render check of one live tool: ``tool`` is morph, morph_blend, edit, cage or
+    cage_hidden."""
+    return {"morph": render_morph, "morph_blend": render_morph_blend, "edit": render_edit,
+            "cage": render_cage, "cage_hidden": render_cage_hidden}[tool](out)
