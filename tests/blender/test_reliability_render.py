@@ -43,7 +43,8 @@ def check_render(out):
             f"frame {f} of the animation differs from its still by {worst * 255:.0f}/255")
 
 
-@pytest.mark.parametrize("tool", ["morph", "morph_blend", "edit", "cage", "cage_hidden"])
+@pytest.mark.parametrize("tool", ["morph", "morph_driven", "morph_blend", "edit", "cage",
+                                  "cage_hidden"])
 def test_animation_render_shows_every_frame_like_its_still(blender, tmp_path, tool):
     out = blender.run("reliability_render.render", out=str(tmp_path), tool=tool)
     check_render(out)

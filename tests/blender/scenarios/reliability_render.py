@@ -85,6 +85,19 @@ def render_morph(out):
     return dict(out_, ret=ret, msg=msg)
 
 
+def render_morph_driven(out):
+    """The factor driven (not keyed): a driver ``(frame - 1) / 3`` on Factor, as a rigger
+    wires a slider to a control."""
+    obj, X, B = morph.make_bar()
+    ret, msg = morph.bind(obj)
+    driver = obj.driver_add(obj.logexp_morph.path_from_id("factor")).driver
+    driver.type = "SCRIPTED"
+    driver.expression = "(frame - 1) / 3"
+    _camera((0, -12, 0), (90, 0, 0))
+    out_ = _render(obj, "LogExp Morph", addon.morph_live.runtime, out)
+    return dict(out_, ret=ret, msg=msg)
+
+
 def render_morph_blend(out):
     """The N-way blend: a keyed weight 0 -> 1 over frames 1..4."""
     obj, X, B = morph.make_bar()
@@ -136,7 +149,8 @@ def render_cage_hidden(out):
 
 
 def render(out, tool):
-    """The render check of one live tool: ``tool`` is morph, morph_blend, edit, cage or
-    cage_hidden."""
-    return {"morph": render_morph, "morph_blend": render_morph_blend, "edit": render_edit,
+    """The render check of one live tool: ``tool`` is morph, morph_driven, morph_blend, edit,
+    cage or cage_hidden."""
+    return {"morph": render_morph, "morph_driven": render_morph_driven,
+            "morph_blend": render_morph_blend, "edit": render_edit,
             "cage": render_cage, "cage_hidden": render_cage_hidden}[tool](out)
