@@ -556,6 +556,67 @@ class _FrameKernel(_PartedKernel):
         return self._rhs(self.dtype(t))
 
 
+# Shapes that add (issue 10). Facial rigs are sculpted so that shapes on together add
+# (mouthClose is a correction on top of jawOpen): where keys are on together, the blend
+# takes the linear sum's own map G(w) = I + sum_k w_k (A_k - I) on every face where G keeps
+# the face's in-plane stretches within the band of its inputs (each key's map, the identity
+# and the blended stretch S(w)), and the rotation-aware map where G shrinks or swells a face
+# beyond it by more than 3 % (fully past 6 %: rotations that disagree, the linear sum's own
+# fault; two keys turning 100 and 160 deg at weights (0.5, 0.5) shrink it by 13 %) or where a
+# key turns the face past half a turn (whole turns, which the linear sum cannot follow; a
+# lower bound let the spurious turns of the rig's sliver faces in: 12 of 14 hard pairs failed
+# with 90 deg, 2 with 180 deg).
+# Measured on the ICT facial rig, all 351 pairs of its mouth and jaw shapes at weights (1, 1):
+# 61 pairs had more than 10 edges over 50 % outside the band of the inputs and the linear
+# sum, or more than 0.5 % over 10 % (worst 127 edges, jawForward + jawOpen); 9 with this
+# rule, every one within 0.5 % (worst 52 edges, mouthClose + mouthShrugLower; jawOpen +
+# mouthClose 98 -> 37). The rule's share is the weight added
+# on top of the strongest key (the sum of the others, up to 1): one key alone, at any weight,
+# keeps the rotation-aware map everywhere, so the one-key blend stays the two-key morph.
+# The check costs a frame of the 100k-vertex benchmark blend 90 ms instead of 64 (medians,
+# interleaved in one run) while two keys are on; one key alone costs what it did.
+_TRUST = 0.97
+_TURN_FROM, _TURN_FULL = np.radians(180.0), np.radians(270.0)
+
+
+def _plane_stretch(x0, x1, gram):
+    """Smallest and largest in-plane stretch (m,) of per-face maps A from the images
+    ``x0 = A h_0``, ``x1 = A h_1`` (3, m) of the corner gradients, with ``gram`` the (3, m)
+    entries h0.h0, h0.h1, h1.h1: the generalised eigenvalues of (X^T X, H^T H)."""
+    def dot(u, v):
+        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+    a, b, c = dot(x0, x0), dot(x0, x1), dot(x1, x1)
+    g00, g01, g11 = gram
+    det_h = g00 * g11 - g01 * g01
+    trace = a * g11 + c * g00 - 2.0 * b * g01
+    root = np.sqrt(np.maximum(trace * trace - 4.0 * det_h * (a * c - b * b), 0.0))
+    low = np.maximum(trace - root, 0.0) / (2.0 * det_h)
+    return np.sqrt(low), np.sqrt((trace + root) / (2.0 * det_h))
+
+
+def _added_weight(w):
+    """How much weight is added on top of the strongest key: the sum of the others'."""
+    a = np.abs(np.asarray(w, dtype=np.float64))
+    return float(a.sum() - a.max()) if a.size else 0.0
+
+
+def _turned_share(added, Gh, Sh, gram, band, turns):
+    """Per face (m,), the share of the rotation-aware map in a blend with ``added`` weight on
+    top of its strongest key (see ``_TRUST``), from the products of the linear sum's map
+    ``Gh`` and of the blended stretch ``Sh`` (3, 2, m), the Gram entries ``gram`` (3, m),
+    and the band (2, k, m) and turn angles (k, m) of the keys that are on."""
+    low_S, high_S = _plane_stretch(Sh[:, 0], Sh[:, 1], gram)
+    low_G, high_G = _plane_stretch(Gh[:, 0], Gh[:, 1], gram)
+    low = np.minimum(np.minimum(band[0].min(0), 1.0), low_S)
+    high = np.maximum(np.maximum(band[1].max(0), 1.0), high_S)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fit = np.nan_to_num(np.minimum(low_G / low, high / high_G), nan=0.0)
+    share = np.clip((_TRUST - fit) / (_TRUST - _TRUST ** 2), 0.0, 1.0)
+    turned = np.clip((turns.max(0) - _TURN_FROM) / (_TURN_FULL - _TURN_FROM), 0.0, 1.0)
+    return 1.0 - min(added, 1.0) * (1.0 - np.maximum(share, turned))
+
+
 class _BlendKernel(_PartedKernel):
     """The right-hand side of an N-way blend at weights w.
 
@@ -569,7 +630,7 @@ class _BlendKernel(_PartedKernel):
     weights give each key's map exactly. Large meshes run in float32 like the two-key morph.
     """
 
-    def __init__(self, field, phi, axes, psi, Y):
+    def __init__(self, field, phi, axes, psi, Y, lin, band, turns, gram):
         self._split(field, np.float32 if phi.shape[1] >= _FLOAT32_FACES else np.float64, {
             "halves": 0.5 * phi,  # (K, m)
             "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
@@ -577,7 +638,10 @@ class _BlendKernel(_PartedKernel):
             # Each key's stretch less the identity, S_k - I, as six entries (K, 6, m).
             "dS": np.stack([sym.exp(Y)[:, :, i, j] - (i == j) for i, j in kernels.SYM_PAIRS],
                            axis=1),
-            "h": field.corner_gradients})  # (2, 3, m)
+            "h": field.corner_gradients,  # (2, 3, m)
+            # For keys on together (see _TRUST): (A_k - I) h (K, 3, 2, m), each key's in-plane
+            # stretch band (2, K, m), its turn angle (K, m), the Gram entries of h (3, m).
+            "lin": lin, "band": band, "turns": turns, "gram": gram})
 
     def _products(self, w, part):
         q = None
@@ -595,7 +659,18 @@ class _BlendKernel(_PartedKernel):
         dS = np.einsum("k,kem->em", w, part["dS"])
         h = part["h"]
         v = h + np.stack(kernels.sym_apply(dS, (h[:, 0], h[:, 1], h[:, 2])), axis=1)
-        return np.einsum("cjn,kjn->ckn", R, v)
+        turned = np.einsum("cjn,kjn->ckn", R, v)
+        added = _added_weight(w)
+        if added <= 0.0:
+            return turned
+        nz = np.flatnonzero(w)
+        Gh = np.transpose(h, (1, 0, 2)) + np.tensordot(w[nz], part["lin"][nz], axes=1)
+        alpha = _turned_share(added, Gh, np.transpose(v, (1, 0, 2)), part["gram"],
+                              part["band"][:, nz], part["turns"][nz])
+        turned -= Gh
+        turned *= alpha
+        turned += Gh
+        return turned
 
     def rhs(self, w):
         """``G^T M T(w)``, (n, 3) float64."""
@@ -753,14 +828,35 @@ class BlendPlan:
         # Stretch logs Y = Q diag(mu) Q^T, (K, m, 3, 3)
         self._Y = np.stack([(p[3][1] * p[3][0][:, None, :]) @ np.swapaxes(p[3][1], -1, -2)
                             for p in params])
+        self._bind_superposition(basis, keys, kept)
         self._kernel = _BlendKernel(self._rebuild.field, self._phi, self._axes, self._psi,
-                                    self._Y)
+                                    self._Y, self._lin, self._band, self._turns, self._gram)
+        del self._lin  # the kernel keeps it, in its precision
         self._c_basis = self._rebuild.barycenters(basis)
         self._c_keys = np.stack([self._rebuild.barycenters(k) for k in keys])
         self._rebuild.solver.wait()
         self.warnings = []
         if self.excluded_faces:
             self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
+
+    def _bind_superposition(self, basis, keys, kept):
+        """What the blend of shapes that add needs (see ``_TRUST``): each key's map less the
+        identity applied to the corner gradients, its in-plane stretch band and its turn
+        angle, and the Gram entries of the corner gradients."""
+        field = self._rebuild.field
+        h = field.corner_gradients  # (2 corners, 3, m)
+        hc = np.transpose(h, (1, 0, 2))  # (3, 2, m), the kernels' product layout
+        self._gram = np.stack([np.einsum("dm,dm->m", h[0], h[0]),
+                               np.einsum("dm,dm->m", h[0], h[1]),
+                               np.einsum("dm,dm->m", h[1], h[1])])
+        K, m = len(keys), len(kept)
+        self._lin = np.empty((K, 3, 2, m))
+        self._band = np.empty((2, K, m))
+        for k, key in enumerate(keys):
+            Ah = np.einsum("mcd,jdm->cjm", mesh.affine_maps(basis, key, kept), h)
+            self._band[:, k] = _plane_stretch(Ah[:, 0], Ah[:, 1], self._gram)
+            self._lin[k] = Ah - hc
+        self._turns = np.linalg.norm(self._phi[..., None] * self._axes + self._psi, axis=-1)
 
     @property
     def solver_backend(self):
@@ -789,15 +885,27 @@ class BlendPlan:
     def face_maps(self, weights):
         """Per-face maps ``A_f(w)``, (m, 3, 3), in float64 straight from their definition:
         each key's turn about its own axis in key order, then the blended remainder and
-        stretch (one-hot weights give each key's map exactly). For inspection; ``evaluate``
-        uses the faster per-frame products."""
+        stretch (one-hot weights give each key's map exactly); with keys on together, mixed
+        with the linear sum's map as ``_TRUST`` says. For inspection; ``evaluate`` uses the
+        faster per-frame products."""
         w = _checks.batch(weights, (len(self.keys),), "weights")
         R = np.broadcast_to(np.eye(3), (self._phi.shape[1], 3, 3))
         for k in np.flatnonzero(w):
             R = R @ so3.exp((w[k] * self._phi[k])[:, None] * self._axes[k])
         psi = np.tensordot(w, self._psi, axes=1)
         S = np.eye(3) + np.tensordot(w, sym.exp(self._Y) - np.eye(3), axes=1)
-        return R @ so3.exp(psi) @ S
+        turned = R @ so3.exp(psi) @ S
+        if _added_weight(w) <= 0.0:
+            return turned
+        kept = self._rebuild.field.faces
+        G = np.eye(3) + sum(w[k] * (mesh.affine_maps(self.basis, self.keys[k], kept) - np.eye(3))
+                            for k in np.flatnonzero(w))
+        h = self._rebuild.field.corner_gradients
+        nz = np.flatnonzero(w)
+        Sh = np.einsum("mcd,jdm->cjm", S, h)
+        alpha = _turned_share(_added_weight(w), np.einsum("mcd,jdm->cjm", G, h), Sh,
+                              self._gram, self._band[:, nz], self._turns[nz])
+        return G + alpha[:, None, None] * (turned - G)
 
     def rhs(self, weights):
         """The right-hand side ``G^T M T(w)`` (n, 3) that ``evaluate`` solves with."""

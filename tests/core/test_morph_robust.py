@@ -107,3 +107,43 @@ def test_both_trees_keep_a_twist_and_a_swirl(monkeypatch, budget):
     E = mesh.unique_edges(G)
     lengths = lambda P: np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)  # noqa: E731
     assert np.abs(lengths(X) / lengths(S) - 1.0).max() <= 0.1
+
+
+def jaw_and_correction(degrees, squash):
+    """A sheet whose lower half turns ``degrees`` about the line y = 1/2 (a jaw key) and a
+    second key sculpted as a correction on top of it, the way ARKit-style rigs build
+    mouthClose on jawOpen: basis + key + correction is the designed shape, in which the lip
+    rows (y < 1/4) are also pressed to ``squash`` of their height. Returns (basis, keys,
+    faces, designed shape)."""
+    V, F = mm.grid(24, 12, size_x=2.0, size_y=1.0)
+    V = np.asarray(V, dtype=np.float64)
+    turn = np.radians(degrees)
+    R = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(turn), -np.sin(turn)],
+                  [0.0, np.sin(turn), np.cos(turn)]])
+    lower = V[:, 1] < 0.5
+
+    def jaw(P):
+        Q = P.copy()
+        Q[lower] = (P[lower] - [0.0, 0.5, 0.0]) @ R.T + [0.0, 0.5, 0.0]
+        return Q
+
+    pressed = V.copy()
+    lip = pressed[:, 1] < 0.25
+    pressed[lip, 1] = 0.25 - squash * (0.25 - pressed[lip, 1])
+    opened, designed = jaw(V), jaw(pressed)
+    return V, [opened, V + designed - opened], F, designed
+
+
+@pytest.mark.parametrize("degrees, squash", [(30.0, 0.85), (45.0, 0.93), (60.0, 0.97)])
+def test_shapes_built_to_add_give_their_sum_on_together(degrees, squash):
+    # The facial rig's N-way fault: with a correction key and the key it corrects both at 1,
+    # blending each key's own map (rotations added in the Lie algebra) departed from the
+    # rig's designed sum (here by 0.012, 0.011 and 0.0066 at the sheet's width 2, measured);
+    # on the ICT rig that left 61 of its 351 mouth and jaw pairs with more than 10 edges far
+    # out of band. Where the sum keeps every face within its inputs' stretches, the blend is
+    # the sum (3e-14 off); one key alone is still the rotation-aware morph.
+    V, keys, F, designed = jaw_and_correction(degrees, squash)
+    plan = morph.bind_blend(V, keys, F)
+    assert np.abs(plan.evaluate([1.0, 1.0]) - designed).max() <= 1e-9 * 2.0
+    half = morph.bind(V, keys[0], F, interpolation="linear_stretch").evaluate(0.5)
+    assert np.abs(plan.evaluate([0.5, 0.0]) - half).max() <= 1e-9 * 2.0
