@@ -135,14 +135,11 @@ def blender_part(folder):
     return {"stats": stats, "notes": notes}
 
 
-def run():
-    started = time.perf_counter()
-    answer = P.run_part(__name__, "blender", PART_TIMEOUT)
-    stats, n = answer["stats"], answer["notes"]
-    return P.report(
+def describe(n, seconds):
+    return (
         f"bench edit_blender: bar of {n['vertices']:,} vertices, {n['triangles']:,} triangles; "
         f"anchor {n['anchor']}, handle {n['handle']} vertices; bpy {n['bpy']} "
-        f"({time.perf_counter() - started:.0f} s)", stats,
+        f"({seconds:.0f} s)",
         [(f"Laplacian Deform Repeat {n['laplacian_repeat']}; stretch |log S| at a "
           f"{BEND_DEG:g} deg bend (a true bend of this bar: about "
           f"±{n['bend_stretch_floor']:.3f}); flipped faces: edit {n['edit_flipped_faces']}, "
@@ -150,6 +147,10 @@ def run():
          (f"checks: edit read-back vs core {n['edit_readback_error']:.1e}, Laplacian handle "
           f"vs hook {n['laplacian_handle_error']:.1e}, Laplacian 90 deg after a sweep vs from "
           f"rest {n['laplacian_history_gap']:.1e}")])
+
+
+def run():
+    return P.run_and_report(__name__, "blender", PART_TIMEOUT, describe)
 
 
 if __name__ == "__main__":

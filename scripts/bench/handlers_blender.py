@@ -68,15 +68,16 @@ def blender_part(folder):
     return {"stats": stats, "notes": notes}
 
 
-def run():
-    started = time.perf_counter()
-    answer = P.run_part(__name__, "blender", PART_TIMEOUT)
-    stats, n = answer["stats"], answer["notes"]
-    return P.report(
+def describe(n, seconds):
+    return (
         f"bench handlers_blender: {n['objects']:,} unbound mesh objects; bpy {n['bpy']} "
-        f"({time.perf_counter() - started:.0f} s)", stats,
+        f"({seconds:.0f} s)",
         [f"enabling took {n['enable_s']:.2f} s; our frame/depsgraph handlers installed: "
          f"{', '.join(n['handlers']) or 'none'}"])
+
+
+def run():
+    return P.run_and_report(__name__, "blender", PART_TIMEOUT, describe)
 
 
 if __name__ == "__main__":

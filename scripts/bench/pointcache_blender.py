@@ -81,16 +81,17 @@ def blender_part(folder):
                       "bpy": bpy.app.version_string}}
 
 
-def run():
-    started = time.perf_counter()
-    answer = P.run_part(__name__, "blender", PART_TIMEOUT)
-    stats, n = answer["stats"], answer["notes"]
-    return P.report(
+def describe(n, seconds):
+    return (
         f"bench pointcache_blender: tube of {n['vertices']:,} vertices, {FRAMES} frames "
         f"({n['frames_mb']:.0f} MB as float64); bpy {n['bpy']} "
-        f"({time.perf_counter() - started:.0f} s)", stats,
+        f"({seconds:.0f} s)",
         [f"bind {n['bind_s']:.1f} s, streamed bake {n['bake_s']:.1f} s, in-memory way "
          f"{n['inmemory_s']:.1f} s", P.peak_note(n["memory"])])
+
+
+def run():
+    return P.run_and_report(__name__, "blender", PART_TIMEOUT, describe)
 
 
 if __name__ == "__main__":

@@ -60,6 +60,16 @@ def report(title, table, lines=()):
     return {name: s["median"] for name, s in table.items()}
 
 
+def run_and_report(module, part, timeout, describe):
+    """Run ``part`` of ``module`` in a child process and ``report`` what it measured:
+    ``describe(notes, seconds)`` gives the title and the note lines from the part's notes
+    and the time it took."""
+    started = time.perf_counter()
+    answer = run_part(module, part, timeout)
+    title, lines = describe(answer["notes"], time.perf_counter() - started)
+    return report(title, answer["stats"], lines)
+
+
 def _status_kb(*fields):
     with open("/proc/self/status", encoding="ascii") as fh:
         return {k: int(rest.split()[0]) for k, _, rest in (ln.partition(":") for ln in fh)

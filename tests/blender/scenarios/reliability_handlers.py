@@ -1,9 +1,6 @@
 """What the live handlers cost and when they re-bind (test_reliability_handlers.py): renames
 keep the plans, a reload says that it re-binds, unbound objects cost no scan."""
 
-import os
-import sys
-import tempfile
 
 import bpy
 
@@ -15,26 +12,6 @@ RUNTIMES = {"morph": "morph_live", "edit": "edit_live", "cage": "cage_live"}
 
 def _runtime(tool):
     return getattr(addon, RUNTIMES[tool]).runtime
-
-
-def _printed(fn):
-    """(fn(), what was written to the process's stdout and stderr meanwhile)."""
-    for stream in (sys.stdout, sys.stderr):
-        stream.flush()
-    with tempfile.TemporaryFile() as tmp:
-        saved = [os.dup(1), os.dup(2)]
-        os.dup2(tmp.fileno(), 1)
-        os.dup2(tmp.fileno(), 2)
-        try:
-            result = fn()
-            for stream in (sys.stdout, sys.stderr):
-                stream.flush()
-        finally:
-            for fd, copy in zip((1, 2), saved):
-                os.dup2(copy, fd)
-                os.close(copy)
-        tmp.seek(0)
-        return result, tmp.read().decode("utf-8", errors="replace")
 
 
 def _bound(tool):
@@ -95,7 +72,7 @@ def reload_reports_the_rebind(path):
         bpy.context.scene.frame_set(5)
         bpy.context.scene.frame_set(6)
 
-    _, printed = _printed(play)
+    _, printed = scene.printed(play)
     return {"printed": printed, "after": evaluated(obj),
             "builds": getattr(runtime, "builds", None)}
 

@@ -21,14 +21,8 @@ SIZE = 48
 
 def _camera(location, rotation_deg):
     sc = bpy.context.scene
-    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
-    sc.collection.objects.link(cam)
-    sc.camera = cam
-    cam.location = location
-    cam.rotation_euler = [math.radians(a) for a in rotation_deg]
-    sc.render.engine = "BLENDER_WORKBENCH"
+    scene.workbench_camera(location, rotation_deg, SIZE)
     sc.display.render_aa = "OFF"  # a pixel is one sample: equal scenes give equal pictures
-    sc.render.resolution_x = sc.render.resolution_y = SIZE
     sc.render.resolution_percentage = 100
     sc.render.image_settings.file_format = "PNG"
     sc.frame_start, sc.frame_end = FRAMES[0], FRAMES[-1]

@@ -186,16 +186,24 @@ def key_rotation_z(obj, frames_degrees):
         obj.keyframe_insert("rotation_euler", frame=f)
 
 
-def render_animation(out_dir, camera_location, camera_rotation_deg, frames=3):
-    """Render frames 1..frames with Workbench at 32 x 32 into out_dir; the file names."""
+def workbench_camera(location, rotation_deg, size):
+    """A camera at ``location`` turned ``rotation_deg`` (Euler XYZ, degrees), rendering with
+    Workbench at ``size`` x ``size`` pixels."""
     scene = bpy.context.scene
     cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
     scene.collection.objects.link(cam)
     scene.camera = cam
-    cam.location = camera_location
-    cam.rotation_euler = [math.radians(a) for a in camera_rotation_deg]
+    cam.location = location
+    cam.rotation_euler = [math.radians(a) for a in rotation_deg]
     scene.render.engine = "BLENDER_WORKBENCH"
-    scene.render.resolution_x = scene.render.resolution_y = 32
+    scene.render.resolution_x = scene.render.resolution_y = size
+    return cam
+
+
+def render_animation(out_dir, camera_location, camera_rotation_deg, frames=3):
+    """Render frames 1..frames with Workbench at 32 x 32 into out_dir; the file names."""
+    scene = bpy.context.scene
+    workbench_camera(camera_location, camera_rotation_deg, 32)
     scene.frame_start, scene.frame_end = 1, frames
     scene.render.filepath = os.path.join(out_dir, "frame_")
     bpy.ops.render.render(animation=True)
@@ -220,9 +228,8 @@ def mesh_cache_frames(obj):
     return frames, start
 
 
-def run_op_printed(op, **kw):
-    """``run_op`` plus what Blender printed meanwhile (``(ret, msg), text``): in background
-    mode an operator's INFO and WARNING reports go to the console, not to an exception."""
+def printed(fn):
+    """``(fn(), what was written to the process's stdout and stderr meanwhile)``."""
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
     with tempfile.TemporaryFile() as tmp:
@@ -230,7 +237,7 @@ def run_op_printed(op, **kw):
         os.dup2(tmp.fileno(), 1)
         os.dup2(tmp.fileno(), 2)
         try:
-            result = run_op(op, **kw)
+            result = fn()
             for stream in (sys.stdout, sys.stderr):
                 stream.flush()
         finally:
@@ -239,3 +246,9 @@ def run_op_printed(op, **kw):
                 os.close(copy)
         tmp.seek(0)
         return result, tmp.read().decode("utf-8", errors="replace")
+
+
+def run_op_printed(op, **kw):
+    """``run_op`` plus what Blender printed meanwhile (``(ret, msg), text``): in background
+    mode an operator's INFO and WARNING reports go to the console, not to an exception."""
+    return printed(lambda: run_op(op, **kw))
