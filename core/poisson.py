@@ -37,10 +37,11 @@ BLENDS = ("logexp", "linear")
 MODES = ("arap", "harmonic")
 ORDERS = (1, 2)
 # ARAP refinement defaults: iterations per live update, and when a final solve has converged:
-# no vertex moved by more than this fraction of the rest mesh's size (twice the largest distance
-# from its centroid: the bounding-box diagonal for a box, but unchanged by a rotation, so a turned
-# copy of a mesh stops at the same iteration) in the last iteration (measured on the ../shared/data creatures: from about 30 iterations on, median
-# stretch and volume stay within a few percent of libigl's ARAP after 30 iterations).
+# no vertex moved by more than this fraction of the rest mesh's size in the last iteration.
+# The size is twice the largest distance from the centroid: the bounding-box diagonal for a
+# box, but unchanged by a rotation, so a turned copy of a mesh stops at the same iteration.
+# (Measured on the ../shared/data creatures: from about 30 iterations on, median stretch and
+# volume stay within a few percent of libigl's ARAP after 30 iterations.)
 LIVE_ITERATIONS = 4
 TOLERANCE = 1e-4
 MAX_ITERATIONS = 200

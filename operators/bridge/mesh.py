@@ -165,12 +165,22 @@ def topology_signature(mesh):
 
     Used to tell that a bound mesh was edited (vertices added, faces changed) since Bind.
     """
-    corners = np.empty(len(mesh.loops), dtype=np.int32)
-    mesh.loops.foreach_get("vertex_index", corners)
+    corners = _corner_vertices(mesh)
     sizes = np.empty(len(mesh.polygons), dtype=np.int32)
     mesh.polygons.foreach_get("loop_total", sizes)
     digest = hashlib.blake2b(corners.tobytes() + sizes.tobytes(), digest_size=8).hexdigest()
     return (len(mesh.vertices), len(mesh.edges), len(mesh.loops), len(mesh.polygons), digest)
+
+
+def _corner_vertices(mesh):
+    """Each corner's vertex, ``(corners,)`` int32: the ``.corner_vert`` attribute (fast), or
+    ``mesh.loops`` where a mesh has none."""
+    n = len(mesh.loops)
+    if mesh.attributes.get(".corner_vert") is not None:
+        return _int_attribute(mesh, ".corner_vert", n)
+    corners = np.empty(n, dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", corners)
+    return corners
 
 
 def _int_attribute(mesh, name, n):
@@ -190,7 +200,7 @@ def topology_buffer(mesh):
     n = len(mesh.loops)
     counts = np.array([len(mesh.vertices), len(mesh.edges), n, len(mesh.polygons)],
                       dtype=np.int32)
-    return np.concatenate([counts, _int_attribute(mesh, ".corner_vert", n),
+    return np.concatenate([counts, _corner_vertices(mesh),
                            _int_attribute(mesh, ".corner_edge", n)])
 
 
