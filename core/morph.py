@@ -828,10 +828,9 @@ class BlendPlan:
         # Stretch logs Y = Q diag(mu) Q^T, (K, m, 3, 3)
         self._Y = np.stack([(p[3][1] * p[3][0][:, None, :]) @ np.swapaxes(p[3][1], -1, -2)
                             for p in params])
-        self._bind_superposition(basis, keys, kept)
+        lin = self._bind_superposition(basis, keys, kept)
         self._kernel = _BlendKernel(self._rebuild.field, self._phi, self._axes, self._psi,
-                                    self._Y, self._lin, self._band, self._turns, self._gram)
-        del self._lin  # the kernel keeps it, in its precision
+                                    self._Y, lin, self._band, self._turns, self._gram)
         self._c_basis = self._rebuild.barycenters(basis)
         self._c_keys = np.stack([self._rebuild.barycenters(k) for k in keys])
         self._rebuild.solver.wait()
@@ -840,9 +839,10 @@ class BlendPlan:
             self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
 
     def _bind_superposition(self, basis, keys, kept):
-        """What the blend of shapes that add needs (see ``_TRUST``): each key's map less the
-        identity applied to the corner gradients, its in-plane stretch band and its turn
-        angle, and the Gram entries of the corner gradients."""
+        """What the blend of shapes that add needs (see ``_TRUST``): each key's in-plane stretch
+        band and turn angle and the Gram entries of the corner gradients (kept, for
+        ``face_maps`` too), and returns each key's map less the identity applied to the
+        corner gradients, (K, 3, 2, m), which only the kernel keeps."""
         field = self._rebuild.field
         h = field.corner_gradients  # (2 corners, 3, m)
         hc = np.transpose(h, (1, 0, 2))  # (3, 2, m), the kernels' product layout
@@ -850,13 +850,14 @@ class BlendPlan:
                                np.einsum("dm,dm->m", h[0], h[1]),
                                np.einsum("dm,dm->m", h[1], h[1])])
         K, m = len(keys), len(kept)
-        self._lin = np.empty((K, 3, 2, m))
+        lin = np.empty((K, 3, 2, m))
         self._band = np.empty((2, K, m))
         for k, key in enumerate(keys):
             Ah = np.einsum("mcd,jdm->cjm", mesh.affine_maps(basis, key, kept), h)
             self._band[:, k] = _plane_stretch(Ah[:, 0], Ah[:, 1], self._gram)
-            self._lin[k] = Ah - hc
+            lin[k] = Ah - hc
         self._turns = np.linalg.norm(self._phi[..., None] * self._axes + self._psi, axis=-1)
+        return lin
 
     @property
     def solver_backend(self):
