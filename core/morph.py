@@ -26,14 +26,16 @@ axis and a small remainder (see ``consistent_twists``), and interpolated as
 N-way blending (``bind_blend``) uses the same machinery with the parameters of several
 keys relative to the basis: each key's turn ``R_ak(w_k phi_fk)`` in key order, then
 ``exp(sum_k w_k log Q_fk) (I + sum_k w_k (S_fk - I))``: rotations in the Lie algebra,
-stretches added linearly (see ``_BlendKernel``).
+stretches added linearly (see ``_BlendKernel``). A key relative to another key of the blend
+(Blender's *Relative To*) is a correction on that key's shape, composed on top of its map
+(``_correction_parameters``).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import _checks, facegraph, kernels, mesh, polar, so3, sym
+from . import _checks, facegraph, kernels, mesh, polar, so3
 from .gradient_field import GradientField
 from .solve import DirichletSolver
 from .threads import count as thread_count, pool as thread_pool
@@ -595,9 +597,13 @@ def _plane_stretch(x0, x1, gram):
     return np.sqrt(low), np.sqrt((trace + root) / (2.0 * det_h))
 
 
-def _added_weight(w):
-    """How much weight is added on top of the strongest key: the sum of the others'."""
+def _added_weight(w, corrections=None):
+    """How much weight is added on top of the strongest key: the sum of the others'. None
+    while a correction key (a key relative to another key, ``corrections`` (K,) bool) is on:
+    such a key composes on top of its parent's map instead of adding to it."""
     a = np.abs(np.asarray(w, dtype=np.float64))
+    if corrections is not None and np.any(a[corrections] > 0):
+        return 0.0
     return float(a.sum() - a.max()) if a.size else 0.0
 
 
@@ -630,14 +636,14 @@ class _BlendKernel(_PartedKernel):
     weights give each key's map exactly. Large meshes run in float32 like the two-key morph.
     """
 
-    def __init__(self, field, phi, axes, psi, Y, lin, band, turns, gram):
+    def __init__(self, field, phi, axes, psi, dS, lin, band, turns, gram, corrections=None):
+        self._corrections = corrections  # (K,) bool: keys relative to another key
         self._split(field, np.float32 if phi.shape[1] >= _FLOAT32_FACES else np.float64, {
             "halves": 0.5 * phi,  # (K, m)
             "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
             "psi": np.transpose(psi, (0, 2, 1)),  # (K, 3, m)
             # Each key's stretch less the identity, S_k - I, as six entries (K, 6, m).
-            "dS": np.stack([sym.exp(Y)[:, :, i, j] - (i == j) for i, j in kernels.SYM_PAIRS],
-                           axis=1),
+            "dS": dS,
             "h": field.corner_gradients,  # (2, 3, m)
             # For keys on together (see _TRUST): (A_k - I) h (K, 3, 2, m), each key's in-plane
             # stretch band (2, K, m), its turn angle (K, m), the Gram entries of h (3, m).
@@ -660,7 +666,7 @@ class _BlendKernel(_PartedKernel):
         h = part["h"]
         v = h + np.stack(kernels.sym_apply(dS, (h[:, 0], h[:, 1], h[:, 2])), axis=1)
         turned = np.einsum("cjn,kjn->ckn", R, v)
-        added = _added_weight(w)
+        added = _added_weight(w, self._corrections)
         if added <= 0.0:
             return turned
         nz = np.flatnonzero(w)
@@ -809,40 +815,124 @@ def bind(source, target, faces, *, interpolation="logexp", area_weighting=True,
 
 # ------------------------------------------------------------------------ N-way blend
 
+def _depths(parents):
+    """How many keys each key is relative to through its chain (0: relative to the basis)."""
+    depth = np.zeros(len(parents), dtype=np.int64)
+    for k in range(len(parents)):
+        j = parents[k]
+        while j >= 0:
+            depth[k] += 1
+            j = parents[j]
+    return depth
+
+
+def _correction_parameters(basis, parent, key, faces, rotation_consistency, turn, remainder):
+    """Turn, remainder and stretch increment of a key made on its ``parent``'s shape.
+
+    The key is a correction composed on top of the parent's map: with both at weight 1 each
+    face shows the key's own map from the basis, ``R_k S_k``. The kernel multiplies every
+    key's turn, then one summed remainder, then one summed stretch (``_BlendKernel``); so
+    with ``turn`` (m, 3, 3) and ``remainder`` (m, 3) the product of the turns and the sum of
+    the remainders of the parent's chain, the correction's rotation is ``turn^T R_k`` split
+    into a turn (made consistent over the face graph like any key's) and a remainder less
+    ``remainder``, and its stretch is ``S_k - S_p``: at weights 1 along the chain the
+    products telescope to the key's own map exactly; at smaller weights each part scales.
+    Returns ``phi (m,)``, ``psi (m, 3)``, ``axes (m, 3)``, ``dS (m, 3, 3)``."""
+    _, sigma_p, V_p = polar.decompose_spectral(mesh.affine_maps(basis, parent, faces))
+    R_k, sigma_k, V_k = polar.decompose_spectral(mesh.affine_maps(basis, key, faces))
+    R = np.swapaxes(turn, -1, -2) @ R_k
+    reliable = ((mesh.face_quality(parent, faces) >= _SLIVER_QUALITY)
+                & (mesh.face_quality(key, faces) >= _SLIVER_QUALITY)
+                & (sigma_p[:, -1] * _SLIVER_CONDITION > sigma_p[:, 0])
+                & (sigma_k[:, -1] * _SLIVER_CONDITION > sigma_k[:, 0]))
+    if rotation_consistency:
+        phi, psi, axes, _ = consistent_twists(R, mesh.face_adjacency(faces),
+                                              mesh.face_areas(basis, faces), 0, reliable)
+    else:
+        omega = so3.log_trusted(R)
+        phi = np.linalg.norm(omega, axis=-1)
+        axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
+                        [0.0, 0.0, 1.0])
+        psi = np.zeros_like(omega)
+
+    def stretch(sigma, V):
+        return (V * sigma[:, None, :]) @ np.swapaxes(V, -1, -2)
+
+    return phi, psi - remainder, axes, stretch(sigma_k, V_k) - stretch(sigma_p, V_p)
+
+
 class BlendPlan:
     """A prepared N-way blend; ``evaluate(weights)`` gives (n, 3) positions."""
 
-    def __init__(self, basis, keys, faces, area_weighting, rotation_consistency, rel_tol):
+    def __init__(self, basis, keys, faces, area_weighting, rotation_consistency, rel_tol,
+                 parents):
         self.basis, self.keys = basis, keys
+        self.relative_to = parents  # (K,) the key each key is relative to, -1: the basis
+        # Internal order: every key after the key it is relative to (stable, so keys relative
+        # to the basis keep their order); the kernel multiplies turns in this order.
+        self._order = np.argsort(_depths(parents), kind="stable")
         keep = _usable_faces((basis,) + tuple(keys), faces, rel_tol)
         self.excluded_faces = int((~keep).sum())
         self._rebuild = _Rebuild(basis, faces, keep, area_weighting, [])
         kept = self._rebuild.field.faces
         start = self._rebuild.solver.factor_in_background
-        params = [face_twist_parameters(basis, key, kept, rotation_consistency,
-                                        before_svd=start if i == 0 else None)
-                  for i, key in enumerate(keys)]
-        self._phi = np.stack([p[0] for p in params])  # (K, m)
-        self._psi = np.stack([p[1] for p in params])  # (K, m, 3)
-        self._axes = np.stack([p[2] for p in params])  # (K, m, 3)
-        # Stretch logs Y = Q diag(mu) Q^T, (K, m, 3, 3)
-        self._Y = np.stack([(p[3][1] * p[3][0][:, None, :]) @ np.swapaxes(p[3][1], -1, -2)
-                            for p in params])
-        lin = self._bind_superposition(basis, keys, kept)
+        # Each key's turn, remainder and stretch less the identity: from the basis, or as a
+        # correction on the key it is relative to.
+        phi, psi, axes, dS = [], [], [], []
+        position = np.empty_like(self._order)
+        position[self._order] = np.arange(len(keys))
+        chains = {}  # internal index of a parent -> its chain's turns and remainders
+        for i, k in enumerate(self._order):
+            j = parents[k]
+            if j < 0:
+                p_, s_, a_, (mu, Q), _, _ = face_twist_parameters(
+                    basis, keys[k], kept, rotation_consistency,
+                    before_svd=start if i == 0 else None)
+                d_ = (Q * np.exp(mu)[:, None, :]) @ np.swapaxes(Q, -1, -2) - np.eye(3)
+            else:
+                if i == 0:
+                    start()
+                turn, remainder = chains[int(position[j])]
+                p_, s_, a_, d_ = _correction_parameters(basis, keys[j], keys[k], kept,
+                                                        rotation_consistency, turn, remainder)
+            if np.any(parents == k):
+                own = so3.exp(p_[:, None] * a_)
+                chains[i] = (own, s_) if j < 0 else (turn @ own, remainder + s_)
+            phi.append(p_)
+            psi.append(s_)
+            axes.append(a_)
+            dS.append(np.stack([d_[:, r, c] for r, c in kernels.SYM_PAIRS]))
+        self._phi = np.stack(phi)  # (K, m)
+        self._psi = np.stack(psi)  # (K, m, 3)
+        self._axes = np.stack(axes)  # (K, m, 3)
+        self._dS = np.stack(dS)  # (K, 6, m): each key's stretch less the identity
+        # The keys as Blender shows them at value 1: a key relative to another key adds its
+        # offset from that key to the basis. The linear parts (translation, loose vertices,
+        # the linear sum of shapes that add) follow Blender's linear blend of these.
+        shown = keys
+        if np.any(parents >= 0):
+            shown = keys.copy()
+            child = np.flatnonzero(parents >= 0)
+            shown[child] += basis - keys[parents[child]]
+        self._shown = shown
+        lin = self._bind_superposition(basis, keys, shown, kept)
+        self._corrections = parents[self._order] >= 0
         self._kernel = _BlendKernel(self._rebuild.field, self._phi, self._axes, self._psi,
-                                    self._Y, lin, self._band, self._turns, self._gram)
+                                    self._dS, lin, self._band, self._turns, self._gram,
+                                    self._corrections)
         self._c_basis = self._rebuild.barycenters(basis)
-        self._c_keys = np.stack([self._rebuild.barycenters(k) for k in keys])
+        self._c_keys = np.stack([self._rebuild.barycenters(k) for k in shown])
         self._rebuild.solver.wait()
         self.warnings = []
         if self.excluded_faces:
             self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
 
-    def _bind_superposition(self, basis, keys, kept):
-        """What the blend of shapes that add needs (see ``_TRUST``): each key's in-plane stretch
-        band and turn angle and the Gram entries of the corner gradients (kept, for
-        ``face_maps`` too), and returns each key's map less the identity applied to the
-        corner gradients, (K, 3, 2, m), which only the kernel keeps."""
+    def _bind_superposition(self, basis, keys, shown, kept):
+        """What the blend of shapes that add needs (see ``_TRUST``), in the internal key
+        order: each key's in-plane stretch band (of the key's own shape) and turn angle and
+        the Gram entries of the corner gradients (kept, for ``face_maps`` too), and returns
+        each key's shown map less the identity applied to the corner gradients, (K, 3, 2,
+        m), which only the kernel keeps."""
         field = self._rebuild.field
         h = field.corner_gradients  # (2 corners, 3, m)
         hc = np.transpose(h, (1, 0, 2))  # (3, 2, m), the kernels' product layout
@@ -852,10 +942,12 @@ class BlendPlan:
         K, m = len(keys), len(kept)
         lin = np.empty((K, 3, 2, m))
         self._band = np.empty((2, K, m))
-        for k, key in enumerate(keys):
-            Ah = np.einsum("mcd,jdm->cjm", mesh.affine_maps(basis, key, kept), h)
-            self._band[:, k] = _plane_stretch(Ah[:, 0], Ah[:, 1], self._gram)
-            lin[k] = Ah - hc
+        for i, k in enumerate(self._order):
+            Ah = np.einsum("mcd,jdm->cjm", mesh.affine_maps(basis, keys[k], kept), h)
+            self._band[:, i] = _plane_stretch(Ah[:, 0], Ah[:, 1], self._gram)
+            if shown is not keys:  # the corner gradients map linearly with the positions
+                Ah = np.einsum("mcd,jdm->cjm", mesh.affine_maps(basis, shown[k], kept), h)
+            lin[i] = Ah - hc
         self._turns = np.linalg.norm(self._phi[..., None] * self._axes + self._psi, axis=-1)
         return lin
 
@@ -870,10 +962,10 @@ class BlendPlan:
             raise ValueError(f"weights: expected shape ({len(self.keys)},), got {w.shape}")
         rb = self._rebuild
         with np.errstate(over="ignore", invalid="ignore"):
-            rhs = self._kernel.rhs(w)
+            rhs = self._kernel.rhs(w[self._order])
 
         def lerp(idx):  # the linear blend, only where it is needed
-            return self.basis[idx] + np.tensordot(w, self.keys[:, idx] - self.basis[idx],
+            return self.basis[idx] + np.tensordot(w, self._shown[:, idx] - self.basis[idx],
                                                   axes=1)
 
         with np.errstate(over="ignore", invalid="ignore"):
@@ -889,32 +981,35 @@ class BlendPlan:
         stretch (one-hot weights give each key's map exactly); with keys on together, mixed
         with the linear sum's map as ``_TRUST`` says. For inspection; ``evaluate`` uses the
         faster per-frame products."""
-        w = _checks.batch(weights, (len(self.keys),), "weights")
+        w = _checks.batch(weights, (len(self.keys),), "weights")[self._order]
         R = np.broadcast_to(np.eye(3), (self._phi.shape[1], 3, 3))
         for k in np.flatnonzero(w):
             R = R @ so3.exp((w[k] * self._phi[k])[:, None] * self._axes[k])
         psi = np.tensordot(w, self._psi, axes=1)
-        S = np.eye(3) + np.tensordot(w, sym.exp(self._Y) - np.eye(3), axes=1)
+        S = np.eye(3) + np.moveaxis(kernels.sym_full(np.tensordot(w, self._dS, axes=1)), -1, 0)
         turned = R @ so3.exp(psi) @ S
-        if _added_weight(w) <= 0.0:
+        added = _added_weight(w, self._corrections)
+        if added <= 0.0:
             return turned
         kept = self._rebuild.field.faces
-        G = np.eye(3) + sum(w[k] * (mesh.affine_maps(self.basis, self.keys[k], kept) - np.eye(3))
+        shown = self._shown[self._order]
+        G = np.eye(3) + sum(w[k] * (mesh.affine_maps(self.basis, shown[k], kept) - np.eye(3))
                             for k in np.flatnonzero(w))
         h = self._rebuild.field.corner_gradients
         nz = np.flatnonzero(w)
         Sh = np.einsum("mcd,jdm->cjm", S, h)
-        alpha = _turned_share(_added_weight(w), np.einsum("mcd,jdm->cjm", G, h), Sh,
+        alpha = _turned_share(added, np.einsum("mcd,jdm->cjm", G, h), Sh,
                               self._gram, self._band[:, nz], self._turns[nz])
         return G + alpha[:, None, None] * (turned - G)
 
     def rhs(self, weights):
         """The right-hand side ``G^T M T(w)`` (n, 3) that ``evaluate`` solves with."""
-        return self._kernel.rhs(_checks.batch(weights, (len(self.keys),), "weights"))
+        return self._kernel.rhs(_checks.batch(weights, (len(self.keys),), "weights")
+                                [self._order])
 
 
 def bind_blend(basis, keys, faces, *, area_weighting=True, rotation_consistency=True,
-                  rel_tol=1e-12):
+                  rel_tol=1e-12, relative_to=None):
     """Prepare an N-way, rotation-aware blend of shape keys relative to ``basis``.
 
     Parameters
@@ -922,15 +1017,50 @@ def bind_blend(basis, keys, faces, *, area_weighting=True, rotation_consistency=
     basis : (n, 3) the basis (rest) positions
     keys : (K, n, 3) positions of K shape keys, or a sequence of (n, 3)
     faces : (m, 3) triangles
+    relative_to : None, or K entries, each None (the key is relative to the basis) or the
+        index of the key it is relative to (Blender's *Relative To*). Such a key is a
+        correction made on that key's shape: its map from that shape is composed on top of
+        that key's map, so both at weight 1 give the key's own shape and both at 0.5 turn
+        half as far, without the linear blend's shrinking. Translation and loose vertices
+        follow Blender's linear blend (a relative key adds its offset from its parent).
 
     Returns
     -------
-    BlendPlan; ``plan.evaluate(weights (K,))`` -> (n, 3). One-hot weights reproduce a key; the
-    two-key morph is the special case of one key and weight t.
+    BlendPlan; ``plan.evaluate(weights (K,))`` -> (n, 3). One-hot weights reproduce a key
+    relative to the basis; the two-key morph is the special case of one key and weight t.
     """
     basis, faces = mesh.check(basis, faces)
     keys = np.stack([_checks.batch(k, (3,), "keys") for k in keys]) if len(keys) else None
     if keys is None or keys.ndim != 3 or keys.shape[1:] != basis.shape:
         raise ValueError(f"keys: expected shape (K, {len(basis)}, 3) with K >= 1")
     return BlendPlan(basis, keys, faces, bool(area_weighting), bool(rotation_consistency),
-                     rel_tol)
+                     rel_tol, _parents(relative_to, len(keys)))
+
+
+def _parents(relative_to, count):
+    """``relative_to`` checked, as (K,) int64 with -1 for the basis."""
+    if relative_to is None:
+        return np.full(count, -1, dtype=np.int64)
+    relative_to = list(relative_to)
+    if len(relative_to) != count:
+        raise ValueError(f"relative_to: expected {count} entries (one per key), got "
+                         f"{len(relative_to)}")
+    parents = np.full(count, -1, dtype=np.int64)
+    for k, j in enumerate(relative_to):
+        if j is None or (isinstance(j, (int, np.integer)) and j < 0):
+            continue
+        if not isinstance(j, (int, np.integer)) or j >= count:
+            raise ValueError(f"relative_to[{k}]: expected None or a key index below {count}, "
+                             f"got {j!r}")
+        if j == k:
+            raise ValueError(f"relative_to[{k}]: key {k} cannot be relative to itself; use "
+                             "None for the basis")
+        parents[k] = j
+    for k in range(count):  # a chain longer than the key count goes round a loop
+        j, steps = parents[k], 0
+        while j >= 0 and steps <= count:
+            j, steps = parents[j], steps + 1
+        if j >= 0:
+            raise ValueError(f"relative_to: key {k} is relative to itself through a loop of "
+                             "keys; make one of them relative to the basis")
+    return parents

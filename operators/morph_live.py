@@ -90,8 +90,27 @@ class MorphRuntime(live.Runtime):
 
         if settings.mode == "BLEND":
             basis = positions(bridge.reference_key_name(obj), shown=False)
-            keys = [positions(name) for name in names]
-            return morph_core.bind_blend(basis, keys, faces,
+            # A key Relative To another key of the blend is a correction on that key: it
+            # is composed on top of that key's map (read as that key's positions plus its
+            # offset from it); any other key is read as Blender shows it.
+            parent = {n: bridge.relative_key_name(obj, n) for n in names}
+            relative_to = [names.index(parent[n]) if parent[n] in names and parent[n] != n
+                           else None for n in names]
+            keys = []
+            for k, name in enumerate(names):
+                chain = [k]
+                while relative_to[chain[-1]] is not None:
+                    chain.append(relative_to[chain[-1]])
+                    if chain[-1] in chain[:-1]:
+                        raise ValueError(
+                            f'The shape keys "{name}" and "{names[chain[-1]]}" are Relative '
+                            "To each other in a loop: make one of them Relative To the basis")
+                P = positions(names[chain[-1]])
+                for j, i in zip(chain[-2::-1], chain[::-1]):
+                    P = P + (positions(names[j], shown=False)
+                             - positions(names[i], shown=False))
+                keys.append(P)
+            return morph_core.bind_blend(basis, keys, faces, relative_to=relative_to,
                                          area_weighting=settings.area_weighting)
         source, target = positions(names[0]), positions(names[1])
         constraints = [self._constraint(obj, item, source, target)
