@@ -73,15 +73,20 @@ class LocalGlobal:
         self._C = (3.0 * self._K.T).tocsr()
         self.n = n
 
-    def covariances(self, X):
-        """``M_v = sum_{f ni v} a_f J_f`` for positions X (n, 3): (3, 3, n), entry [c, d]."""
+    def covariances(self, X, dtype=np.float64):
+        """``M_v = sum_{f ni v} a_f J_f`` for positions X (n, 3): (3, 3, n), entry [c, d], in
+        ``dtype`` (summed in float64; float32 for a live step's rotations)."""
         stacked = self._C @ X  # (3n, 3): row d * n + v, column c
-        return np.ascontiguousarray(np.transpose(stacked.reshape(3, self.n, 3), (2, 0, 1)))
+        out = np.empty((3, 3, self.n), dtype=dtype)
+        out[...] = np.transpose(stacked.reshape(3, self.n, 3), (2, 0, 1))
+        return out
 
     def right_hand_side(self, R):
-        """``G^T M T`` (n, 3) for vertex rotations R (3, 3, n), ``T_f`` the mean over corners."""
-        stacked = np.transpose(R, (1, 2, 0)).reshape(3 * self.n, 3)  # row d * n + u, col c
-        return self._K @ stacked
+        """``G^T M T`` (n, 3) float64 for vertex rotations R (3, 3, n) (float64 or float32),
+        ``T_f`` the mean over corners."""
+        stacked = np.empty((3, self.n, 3))  # row d * n + u, column c
+        stacked[...] = np.transpose(R, (1, 2, 0))
+        return self._K @ stacked.reshape(3 * self.n, 3)
 
     def energy(self, laplacian, X, M, R):
         """The ARAP energy ``sum_f a_f / 3 sum_{v in f} |J_f - R_v P_f|^2`` less its constant
@@ -96,41 +101,60 @@ class Anderson:
     """Anderson acceleration (type II, Walker and Ni 2011) of a fixed-point iteration
     ``x <- G(x)``, as Peng et al. (2018) use it for local/global solvers: the next point is
     the combination of the last ``depth`` images whose residuals ``G(x) - x`` best cancel.
-    The caller guards it with the energy and calls ``reset`` when a step is rejected."""
+    The caller guards it with the energy and calls ``reset`` when a step is rejected.
+
+    The differences of the last ``depth`` residuals and images are kept in two preallocated
+    (depth, size) rings, and the mixing weights come from their small Gram matrix (normal
+    equations, a ``depth x depth`` least squares) rather than a least squares over all the
+    coordinates: the ordering of the differences in the ring does not change the mix."""
 
     def __init__(self, depth=5):
         self.depth = depth
+        self._df = self._dg = None
         self.reset()
 
     def reset(self):
+        """Forget the differences (the rings are kept for the next ones)."""
         self._g = self._f = None
-        self._dg, self._df = [], []
+        self._count = 0
 
     def step(self, x, g):
         """The accelerated point from the current point x and its image g = G(x)."""
         f = (g - x).reshape(-1)
         gv = g.reshape(-1)
-        if self._f is not None:
-            self._df.append(f - self._f)
-            self._dg.append(gv - self._g)
-            if len(self._df) > self.depth:
-                self._df.pop(0)
-                self._dg.pop(0)
-        self._f, self._g = f, gv
-        if not self._df:
+        if self._f is None:
+            self._f, self._g = f, gv.copy()
+            if self._df is None or self._df.shape[1] != f.size:
+                self._df = np.empty((self.depth, f.size))
+                self._dg = np.empty((self.depth, f.size))
             return g
-        dF = np.stack(self._df, axis=1)
-        gamma = np.linalg.lstsq(dF, f, rcond=None)[0]
-        return (gv - np.stack(self._dg, axis=1) @ gamma).reshape(g.shape)
+        slot = self._count % self.depth
+        np.subtract(f, self._f, out=self._df[slot])
+        np.subtract(gv, self._g, out=self._dg[slot])
+        self._count += 1
+        self._f = f
+        self._g[:] = gv
+        used = min(self._count, self.depth)
+        dF, dG = self._df[:used], self._dg[:used]
+        # einsum and ufuncs, not BLAS: products this thin gain nothing from BLAS threads,
+        # which on a loaded machine stall for tens of milliseconds per call.
+        gram = np.einsum("ik,jk->ij", dF, dF)
+        gamma = np.linalg.lstsq(gram, np.einsum("ik,k->i", dF, f), rcond=1e-12)[0]
+        out = gv.copy()
+        for i in range(used):
+            out -= gamma[i] * dG[i]
+        return out.reshape(g.shape)
 
 
 def improve_rotations(M, R, steps=1):
     """Rotations nearer to the polar rotations of M: ``steps`` of Mueller et al.'s update.
 
-    M : (3, 3, n) matrices; R : (3, 3, n) rotations to start from (per component). Returns new
-    (3, 3, n) rotations; each step turns R by ``w = sum_i r_i x m_i / |sum_i r_i . m_i|`` (the
-    columns r_i of R, m_i of M), a Gauss-Newton step on ``tr(R^T M)``. Where M is zero (a
-    vertex with no face) the rotation is kept.
+    M : (3, 3, n) matrices; R : (3, 3, n) rotations to start from (per component), float64 or
+    float32 (kept). Returns new (3, 3, n) rotations; each step turns R by the rotation of
+    ``w = sum_i r_i x m_i / |sum_i r_i . m_i|`` (the columns r_i of R, m_i of M), a
+    Gauss-Newton step on ``tr(R^T M)``. The turn is ``_turn(w)``, ``exp(hat(w))`` to fifth
+    order in the angle from a scaled Cayley map, with the same fixed point (w = 0) and no
+    sine or cosine per vertex. Where M is zero (a vertex with no face) the rotation is kept.
     """
     for _ in range(steps):
         wx = R[1, 0] * M[2, 0] - R[2, 0] * M[1, 0]
@@ -142,10 +166,56 @@ def improve_rotations(M, R, steps=1):
             wy += R[2, i] * M[0, i] - R[0, i] * M[2, i]
             wz += R[0, i] * M[1, i] - R[1, i] * M[0, i]
             trace += R[0, i] * M[0, i] + R[1, i] * M[1, i] + R[2, i] * M[2, i]
-        scale = np.abs(trace)
-        scale = np.where(scale > 0.0, 1.0 / np.where(scale > 0.0, scale, 1.0), 0.0)
-        R = _compose(kernels.rodrigues(wx * scale, wy * scale, wz * scale), R)
+        np.abs(trace, out=trace)
+        scale = np.divide(1.0, trace, out=np.zeros_like(trace), where=trace > 0.0)
+        wx *= scale
+        wy *= scale
+        wz *= scale
+        R = _compose(_turn(wx, wy, wz), R)
     return R
+
+
+def turned(w, R):
+    """Rotations R (3, 3, n) turned on by small rotation vectors w (3, n) (``_turn``)."""
+    return _compose(_turn(*w), R)
+
+
+def _turn(x, y, z):
+    """Rotations about vectors w by about their length, by components: (3, 3, ...) in their
+    dtype, without a sine or cosine. The Cayley map of ``k w``,
+    ``I + c (k W + k^2 W^2 / 2)`` with ``W = hat(w)``, ``W^2 = w w^T - |w|^2 I`` and
+    ``c = 1 / (1 + k^2 |w|^2 / 4)``, turns by ``2 atan(k |w| / 2)``; ``k = 1 + |w|^2 / 12``
+    makes that ``|w|`` to fifth order (entries within 2e-5 of ``exp(hat(w))`` up to 0.3 rad,
+    6e-3 at 1 rad)."""
+    square = x * x
+    square += y * y
+    square += z * z
+    k = square / 12.0
+    k += 1.0
+    kk = k * k
+    c = kk * square
+    c *= 0.25
+    c += 1.0
+    np.divide(1.0, c, out=c)
+    skew_c = c * k
+    sym_c = c * kk
+    sym_c *= 0.5
+    out = np.empty((3, 3) + x.shape, dtype=x.dtype)
+    w = (x, y, z)
+    for i in range(3):
+        np.multiply(w[i], w[i], out=out[i, i])
+        out[i, i] -= square
+        out[i, i] *= sym_c
+        out[i, i] += 1.0
+    for i, j, m, sign in ((0, 1, 2, -1.0), (0, 2, 1, 1.0), (1, 2, 0, -1.0)):
+        # W[i, j] = sign * w_m and W[j, i] = -W[i, j]; the w w^T part is symmetric.
+        sym = w[i] * w[j]
+        sym *= sym_c
+        skew = sign * w[m]
+        skew *= skew_c
+        np.add(sym, skew, out=out[i, j])
+        np.subtract(sym, skew, out=out[j, i])
+    return out
 
 
 def _compose(A, B):
@@ -160,4 +230,5 @@ def _compose(A, B):
 def rotation_vectors(R, reference):
     """Rotation vectors (n, 3) of vertex rotations R (3, 3, n) on the branch nearest to
     ``reference`` (n, 3), the log-exp field's rotation vectors: whole turns are kept."""
-    return so3.log_trusted(np.moveaxis(R, -1, 0), reference=reference)
+    return so3.log_trusted(np.moveaxis(R.astype(np.float64, copy=False), -1, 0),
+                           reference=reference)

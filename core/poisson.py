@@ -19,7 +19,9 @@ an affine map ``x -> A_h x + b_h``:
    iterations on the same factor (``core.arap``; ALGORITHMS.md section 7): the harmonic field
    bends a body smoothly from anchor to handle, ARAP bends it where it must. Starting from the
    log-exp solution keeps its whole turns. ``evaluate(..., iterations=k)`` runs k iterations
-   (live quality), ``iterations=None`` iterates until converged (final quality).
+   (live quality; with ``warm=True`` continuing from the last solve while the handles move a
+   little per update: temporal coherence); ``iterations=None`` iterates from the log-exp
+   solution until converged (final quality).
    ``mode="harmonic"`` is the log-exp field alone, for stylised smooth bends.
 
 The per-frame work is written per component over ``(3, 3, m)`` arrays. The common cases have closed
@@ -45,6 +47,12 @@ ORDERS = (1, 2)
 LIVE_ITERATIONS = 4
 TOLERANCE = 1e-4
 MAX_ITERATIONS = 200
+# A live update continues from the last ARAP solve (a few more iterations of it) when every
+# handle turned by at most WARM_TURN radians and moved by at most WARM_REACH times the mesh's
+# size since; otherwise it starts again from the log-exp solution. Per viewport update a
+# dragged handle moves far less; a scrub through an animation or a first update jumps.
+WARM_TURN = np.radians(30.0)
+WARM_REACH = 0.05
 
 # Two handle rotations count as coaxial (two stretches as sharing eigenvectors) when they differ
 # from that by less than this, relative to their size: the closed forms then differ from the
@@ -187,8 +195,10 @@ class PoissonPlan:
         self._arap_field, self._local_global = field, None
         self._laplacian = field.laplacian.tocsr()
         self._size = 2.0 * float(np.linalg.norm(V - V.mean(axis=0), axis=1).max()) if n else 0.0
-        self._rotations = None  # (3, 3, n) vertex rotations and (n, 3) field rotation vectors
-        self._field_rotations = None  # of the last ARAP solve, for rotation_vectors()
+        # The last ARAP solve's (3, 3, n) vertex rotations and (h, 3) handle rotation vectors
+        # (for rotation_vectors()), and (the rotations to solve from next, handle rotation
+        # vectors, fixed values) for a live update to continue from.
+        self._rotations = self._rotation_logs = self._state = None
 
     # ----------------------------------------------------------------------------------------
     # bind helpers
@@ -316,7 +326,7 @@ class PoissonPlan:
         return (int(n_vertices) == len(self.rest) and faces.shape == self.faces.shape
                 and bool(np.array_equal(faces, self.faces)))
 
-    def evaluate(self, transforms, rotation_reference=None, iterations=None):
+    def evaluate(self, transforms, rotation_reference=None, iterations=None, warm=False):
         """Edited positions for one affine map per handle.
 
         Parameters
@@ -329,9 +339,16 @@ class PoissonPlan:
             frame, or the unwrapped rotation channels of an animation, to keep whole turns.
         iterations : int or None, ARAP mode only. None (final quality): iterate until no
             vertex moves by more than ``tolerance`` times the mesh's size, at most
-            ``max_iterations`` times; an int: exactly that many iterations (a live update
+            ``max_iterations`` times, from the log-exp solution (so the result depends on
+            the transforms alone); an int: exactly that many iterations (a live update
             passes ``live_iterations``; 0 gives the log-exp solution the iteration starts
             from).
+        warm : bool, with an int ``iterations`` only (a live update). True: when every handle
+            moved little since the last ARAP solve of this plan (``WARM_TURN``,
+            ``WARM_REACH``), continue that solve's iteration instead of starting again from
+            the log-exp solution: over a drag the updates add up to a converging iteration,
+            and one iteration per update costs about one back-substitution. The result then
+            depends on the solves before; False (default): on the transforms alone.
 
         Returns
         -------
@@ -341,20 +358,30 @@ class PoissonPlan:
         """
         if iterations is not None:
             iterations = _count(iterations, "iterations")
-        A, b, omega, maps = self._targets(transforms, rotation_reference)
+        A, b, omega, Y = self._handle_maps(transforms, rotation_reference)
+        values = self._rest_fixed.copy()
+        for i, slots in enumerate(self._handle_slots):
+            values[slots] = self._rest_fixed[slots] @ A[i].T + b[i]
+        if warm and self._mode == "arap" and iterations and self._continues(omega, values):
+            positions = self._continue(values, omega, iterations)
+            self.handle_logs = omega
+            return positions
+        maps = self._maps(A, omega, Y)
         rhs = np.empty((len(self.rest), 3))
         for c in range(3):
             # Row c of every face map, laid out as all column 0, then 1, then 2: G's row order.
             rhs[:, c] = self._GtM @ maps[c].reshape(-1)
-        values = self._rest_fixed.copy()
-        for i, slots in enumerate(self._handle_slots):
-            values[slots] = self._rest_fixed[slots] @ A[i].T + b[i]
         positions = self._solver.solve(rhs, values, overwrite_rhs=True)
         self.handle_logs = omega
         self.iterations, self.converged = 0, True
         if self._mode == "arap":
             positions = self._refine(positions, omega, values, iterations)
         return positions
+
+    def _system(self):
+        if self._local_global is None:
+            self._local_global = arap.LocalGlobal(self._arap_field)
+        return self._local_global
 
     def _refine(self, positions, omega, values, iterations):
         """ARAP local/global iterations from the log-exp solution (``core.arap``); the first
@@ -364,11 +391,8 @@ class PoissonPlan:
         the pair, and a global step (one back-substitution). Anderson acceleration mixes the
         last global steps; a mixed point whose energy is higher than the last accepted one is
         dropped for the plain step (Peng et al. 2018), so the energy never grows."""
-        if self._local_global is None:
-            self._local_global = arap.LocalGlobal(self._arap_field)
-        system = self._local_global
-        field = self.weights @ omega  # (n, 3) the field's rotation vector at each vertex
-        R = kernels.rodrigues(*field.T)
+        system = self._system()
+        R = kernels.rodrigues(*(self.weights @ omega).T)
         limit = self._max_iterations if iterations is None else iterations
         step_tol = self._tolerance * self._size
         laplacian = self._laplacian
@@ -396,7 +420,48 @@ class PoissonPlan:
                 break
             x = mixer.step(x, image) if done < limit else image
         self.iterations, self.converged = done, converged
-        self._rotations, self._field_rotations = R, field
+        self._rotations, self._rotation_logs = R, omega
+        self._state = (R, omega, values) if done else None
+        return x
+
+    def _continues(self, omega, values):
+        """Whether a live update may continue from the last ARAP solve: every handle turned
+        by at most ``WARM_TURN`` and moved by at most ``WARM_REACH`` times the mesh's size
+        since (one step of a drag). A jump (a scrub, a branch change of a whole turn) starts
+        again from the log-exp solution, which carries the handles' turns."""
+        if self._state is None:
+            return False
+        _, last_omega, last_values = self._state
+        if last_omega.shape != omega.shape or last_values.shape != values.shape:
+            return False
+        turn = np.sqrt(np.square(omega - last_omega).sum(axis=1).max(initial=0.0))
+        reach = np.sqrt(np.square(values - last_values).sum(axis=1).max(initial=0.0))
+        return bool(turn <= WARM_TURN and reach <= WARM_REACH * self._size)
+
+    def _continue(self, values, omega, iterations):
+        """A live update: ``iterations`` local/global steps on from the last ARAP solve
+        (temporal coherence: over a drag the steps add up to a converging iteration).
+
+        The last rotations are first turned on by the field's change since: each vertex by
+        its weights times the handles' turns, the log-exp field's own step, so the body's
+        slow, global mode follows the handles at once. Each step is then a global step (the
+        positions for the rotations, handles at their new places) and a local step (the
+        rotations refitted to those positions, a small turn from the last ones, so they stay
+        on the branch they were on)."""
+        system = self._system()
+        R, last_omega, _ = self._state
+        # The rotations in float32 (the local step is per-vertex arithmetic, half the memory
+        # traffic); the sparse products and the solve stay in float64.
+        R = R.astype(np.float32, copy=False)
+        turn = (self.weights @ (omega - last_omega)).astype(np.float32)
+        if np.any(turn):
+            R = arap.turned(turn.T, R)
+        for _ in range(iterations):
+            x = self._solver.solve(system.right_hand_side(R), values, overwrite_rhs=True)
+            R = arap.improve_rotations(system.covariances(x, np.float32), R)
+        self.iterations, self.converged = iterations, True
+        self._rotations, self._rotation_logs = R, omega
+        self._state = (R, omega, values)
         return x
 
     def rotation_vectors(self):
@@ -405,7 +470,7 @@ class PoissonPlan:
         4 pi near the handle, not 0. None before the first ARAP solve."""
         if self._rotations is None:
             return None
-        return arap.rotation_vectors(self._rotations, self._field_rotations)
+        return arap.rotation_vectors(self._rotations, self.weights @ self._rotation_logs)
 
     def face_maps(self, transforms, rotation_reference=None):
         """The (m', 3, 3) target maps ``L_f`` of the kept faces that ``evaluate`` would use for
@@ -414,6 +479,19 @@ class PoissonPlan:
 
     def _targets(self, transforms, rotation_reference):
         """``(A (h, 3, 3), b (h, 3), omega (h, 3), maps (3, 3, m'))`` for one set of transforms."""
+        A, b, omega, Y = self._handle_maps(transforms, rotation_reference)
+        return A, b, omega, self._maps(A, omega, Y)
+
+    def _maps(self, A, omega, Y):
+        """The (3, 3, m') target maps of the kept faces for the handles' parts."""
+        if self._blend == "logexp":
+            return _logexp_maps(self._face_weights, omega, Y)
+        return _linear_maps(self._face_weights, A)
+
+    def _handle_maps(self, transforms, rotation_reference):
+        """``(A (h, 3, 3), b (h, 3), omega (h, 3), Y (h, 3, 3) or None)``: the handles' linear
+        parts and offsets, rotation vectors (on the branch nearest to the reference) and
+        stretch logs (None in the linear blend)."""
         h = self.n_handles
         M = _checks.batch(transforms, (4, 4), "transforms")
         if M.shape != (h, 4, 4):
@@ -441,11 +519,7 @@ class PoissonPlan:
                 raise ValueError(f"rotation_reference: expected shape ({h}, 3), one rotation "
                                  f"vector per handle, got {ref.shape}")
             omega = so3.nearest_branch(omega, ref)
-        if self._blend == "logexp":
-            maps = _logexp_maps(self._face_weights, omega, Y)
-        else:
-            maps = _linear_maps(self._face_weights, A)
-        return A, b, omega, maps
+        return A, b, omega, Y
 
     def distortion(self, positions):
         """``mesh.face_distortion(rest, positions, faces)`` for this plan's mesh."""

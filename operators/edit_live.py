@@ -1,7 +1,8 @@
 """Live Poisson editing: control objects move handle regions, the mesh follows at once.
 
-In ARAP mode a viewport update runs ``live_iterations`` ARAP iterations; once the controls have
-been still for ``SETTLE_SECONDS`` (the user let go, or playback stopped) the shown frame is
+In ARAP mode a viewport update runs ``live_iterations`` ARAP iterations, continuing from the
+previous update's result while the controls move a little per update (``warm=True``: over a
+drag the updates add up to one converging iteration); once the controls have been still for ``SETTLE_SECONDS`` (the user let go, or playback stopped) the shown frame is
 solved again at final quality, which Bake and Apply always use (the core iterates until the
 result has converged). Renders use final quality.
 
@@ -199,7 +200,8 @@ class EditRuntime(live.Runtime):
         bridge.check_world_stretch(obj, frame)
         transforms, references = self.handle_transforms(obj, frame, depsgraph)
         X = plan.evaluate(transforms, rotation_reference=references,
-                          iterations=plan.live_iterations if live_quality else None)
+                          iterations=plan.live_iterations if live_quality else None,
+                          warm=live_quality)
         X = X @ np.linalg.inv(frame)
         for h, log in zip(s.handles, plan.handle_logs):
             h.last_log = tuple(float(v) for v in log)

@@ -6,7 +6,11 @@ first 2 % along x and moved by its last 2 %, with libigl's ARAP on the same fixe
   transform (a bend of 10..90 deg, each seen once), median of 28; also with a non-uniform
   scale and with SuperLU;
 - ``edit_arap_live_ms_100k`` / ``edit_arap_final_ms_100k``: the ARAP mode (the default) at
-  live quality (its default iterations) and at final quality (converged), with its stretch;
+  live quality (its default iterations, each update started again from the log-exp solution)
+  and at final quality (converged), with its stretch;
+- ``edit_arap_live_warm1_ms_100k`` / ``edit_arap_live_warm_ms_100k``: live updates as the
+  viewport makes them (``warm=True``: each continues from the last), over a drag of 1 deg per
+  update, at 1 iteration and at the default live iterations, median of 28;
 - ``igl_arap_solve_ms_100k``: ``igl.arap_solve`` with 10 iterations, median of 7;
 - the order-2 bind and the 99th percentile of the per-face stretch of both after a 90 deg bend.
 """
@@ -67,6 +71,12 @@ def run():
     arap_plan.evaluate(bend_map(length, 45.0)[None], iterations=live)
     arap_live = _timed(lambda i: arap_plan.evaluate(bend_map(length, angles[i])[None],
                                                     iterations=live), REPEATS)
+    drag = 46.0 + np.arange(8 * REPEATS)  # 1 deg per update, as a control dragged
+    arap_plan.evaluate(bend_map(length, 45.0)[None], iterations=1, warm=True)
+    warm1 = _timed(lambda i: arap_plan.evaluate(bend_map(length, drag[i])[None], iterations=1,
+                                                warm=True), 4 * REPEATS)
+    warm = _timed(lambda i: arap_plan.evaluate(bend_map(length, drag[4 * REPEATS + i])[None],
+                                               iterations=live, warm=True), 4 * REPEATS)
     t0 = time.perf_counter()
     arap_final_X = arap_plan.evaluate(M[None], iterations=None)
     arap_final = time.perf_counter() - t0
@@ -97,6 +107,8 @@ def run():
             ("igl ARAP solve, 10 it., ms", line(arap, digits=0)),
             ("ARAP mode live / final, ms", f"{line(arap_live, digits=0)} / "
                                            f"{arap_final * 1e3:.0f}"),
+            ("ARAP live in a drag, 1 it., ms", line(warm1) + ", goal 33"),
+            (f"ARAP live in a drag, {live} it., ms", line(warm)),
             ("|log S| 90 deg bend, p99/max", (f"ours {np.nanpercentile(ours, 99):.3f}/"
                                               f"{np.nanmax(ours):.3f}, ARAP "
                                               f"{np.nanpercentile(theirs, 99):.3f}/"
@@ -112,6 +124,8 @@ def run():
         "edit_stretch_p99_100k": float(np.nanpercentile(ours, 99)),
         "igl_arap_stretch_p99_100k": float(np.nanpercentile(theirs, 99)),
         "edit_arap_live_ms_100k": float(np.median(arap_live) * 1e3),
+        "edit_arap_live_warm1_ms_100k": float(np.median(warm1) * 1e3),
+        "edit_arap_live_warm_ms_100k": float(np.median(warm) * 1e3),
         "edit_arap_final_ms_100k": float(arap_final * 1e3),
         "edit_arap_stretch_p99_100k": float(np.nanpercentile(ours_arap, 99)),
     }

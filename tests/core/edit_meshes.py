@@ -128,6 +128,18 @@ def ring_turns(P, bar):
     return np.unwrap(angle)
 
 
+def assert_twisted(P, bar, end_turn, min_area):
+    """The bar P twists by ``end_turn`` radians at its far end (to 1e-6), the twist growing
+    along the bar, and every cross-section keeps at least ``min_area`` of its rest area;
+    returns the ring turns."""
+    turns = ring_turns(P, bar)
+    assert abs(turns[-1] - end_turn) <= 1e-6, (turns[-1], end_turn)
+    assert np.all(np.diff(turns) > 0.0), "the twist does not progress along the bar"
+    area = ring_areas(P, bar.rings) / ring_areas(bar.V, bar.rings)
+    assert area.min() >= min_area, area.min()
+    return turns
+
+
 def make_cylinder(radius=0.5, height=4.0, sides=24, slices=41):
     """Closed cylinder along z from 0 to ``height``: ``slices`` rings of ``sides`` vertices, fan
     caps about a centre vertex each, faces outward. Returns ``(V, F)``."""

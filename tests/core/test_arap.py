@@ -16,8 +16,8 @@ import pytest
 igl = pytest.importorskip("igl", reason="the comparisons with libigl's ARAP need libigl")
 
 from core import arap, gradient_field, kernels, mesh, poisson, polar
-from edit_meshes import (affine, apply, bend_transform, ends, make_bar, make_cylinder,
-                         ring_areas, ring_turns, rotvec)
+from edit_meshes import (affine, apply, assert_twisted, bend_transform, ends, make_bar,
+                         make_cylinder, ring_turns, rotvec)
 
 # Handle and anchor vertices are Dirichlet values: exact up to rounding (the 1e-9).
 EXACT = 1e-9
@@ -207,11 +207,7 @@ def test_720_degree_twist_keeps_two_whole_turns_where_plain_arap_loses_them(bar)
         plan.evaluate(M, rotation_reference=plan.handle_logs, iterations=plan.live_iterations)
     P = plan.evaluate(M, rotation_reference=plan.handle_logs)
     assert plan.converged
-    turns = ring_turns(P, bar)
-    assert turns[-1] == pytest.approx(4.0 * np.pi, abs=1e-6)
-    assert np.all(np.diff(turns) > 0.0), "the twist does not progress along the bar"
-    area = ring_areas(P, bar.rings) / ring_areas(bar.V, bar.rings)
-    assert area.min() >= 0.9, area.min()
+    turns = assert_twisted(P, bar, 4.0 * np.pi, 0.9)
     # Rings turned by odd quarter turns (90, 270, 450, 630 deg): their vertex rotations read
     # on the field's branch, 630 deg and not the principal -90 deg. (Near whole turns a
     # rotation is the identity up to noise and its axis carries no information.)
