@@ -8,7 +8,9 @@ bend (10..80 deg), runs ``view_layer.update()`` and reads the evaluated mesh; tw
 then the median of 7: ``laplacian_deform_ms_100k`` and ``edit_blender_update_ms_100k``. With
 the Empty at a 90 deg bend, the per-face stretch ``|log S|`` of each result
 (``edit_stretch_p95`` against ``laplacian_deform_stretch_p95``; a true bend of this bar needs
-about its half width over the bend radius).
+about its half width over the bend radius). Then the ARAP mode, live as a drag makes it: the
+Empty moved 1 deg per update from 45 deg, each update continuing from the last, at the default
+live iterations and at 1 (``edit_blender_arap_live_ms_100k``, ``..._live1_ms_100k``).
 """
 
 import math
@@ -21,6 +23,7 @@ from ..common.meshes import bend_map
 from .poisson import bar_groups
 
 EVALUATIONS, WARMUP, BEND_DEG = 7, 2, 90.0
+DRAG_FROM = 45.0  # the ARAP drag's first bend, degrees
 PART_TIMEOUT = 1200
 
 
@@ -35,6 +38,7 @@ def blender_part(folder):
     bpy.ops.wm.read_homefile(use_empty=True)
     B.import_extension()
     poisson = importlib.import_module(B.PACKAGE + ".core.poisson")
+    edit_live = importlib.import_module(B.PACKAGE + ".operators.edit_live")
     mesh = importlib.import_module(B.PACKAGE + ".core.mesh")
     t0 = time.perf_counter()
     V, F, length, anchor, handle = bar_groups()
@@ -124,6 +128,19 @@ def blender_part(folder):
     stats["edit_blender_update_ms_100k"] = P.stats(times)
     edit_bend = pose(empty, edit_obj, BEND_DEG)
 
+    # ARAP mode, live: a drag of 1 deg per update, each update continuing from the last,
+    # at the default live iterations and at 1.
+    s.mode = "ARAP"
+    pose(empty, edit_obj, DRAG_FROM)
+    for key, iterations in (("edit_blender_arap_live_ms_100k", s.live_iterations),
+                            ("edit_blender_arap_live1_ms_100k", 1)):
+        s.live_iterations = iterations
+        start = DRAG_FROM if iterations != 1 else DRAG_FROM + WARMUP + EVALUATIONS
+        drag = start + 1.0 + np.arange(WARMUP + EVALUATIONS)
+        stats[key] = P.stats([P.ms(evaluation, empty, edit_obj, deg)[0]
+                              for deg in drag][WARMUP:])
+        notes[key.replace("_ms_100k", "_quality")] = edit_live.runtime.quality(edit_obj)
+
     for key, X in (("edit", edit_bend), ("laplacian_deform", lap_bend)):
         stretch = mesh.face_distortion(rest, X, F).stretch
         finite = stretch[np.isfinite(stretch)]
@@ -144,6 +161,8 @@ def describe(n, seconds):
           f"{BEND_DEG:g} deg bend (a true bend of this bar: about "
           f"±{n['bend_stretch_floor']:.3f}); flipped faces: edit {n['edit_flipped_faces']}, "
           f"Laplacian Deform {n['laplacian_deform_flipped_faces']}"),
+         (f"ARAP live drag of 1 deg per update: shown as \"{n['edit_blender_arap_live_quality']}"
+          f"\" and \"{n['edit_blender_arap_live1_quality']}\""),
          (f"checks: edit read-back vs core {n['edit_readback_error']:.1e}, Laplacian handle "
           f"vs hook {n['laplacian_handle_error']:.1e}, Laplacian 90 deg after a sweep vs from "
           f"rest {n['laplacian_history_gap']:.1e}")])
