@@ -77,8 +77,9 @@ def quaternion_product(p, q):
                      pw * qz + px * qy - py * qx + pz * qw])
 
 
-def quaternion_matrix(q):
-    """Rotation matrices (3, 3, ...) of unit quaternions (4, ...).
+def quaternion_matrix(q, out=None):
+    """Rotation matrices (3, 3, ...) of unit quaternions (4, ...), into ``out`` when given
+    (an array of that shape and q's dtype, reused by per-frame callers).
 
     The matrix is quadratic in q, so q and -q give the same rotation and a quaternion that is
     unit only up to rounding gives a rotation to the same rounding.
@@ -88,7 +89,7 @@ def quaternion_matrix(q):
     wv = q[0] * twice[1:]  # 2 w (x, y, z)
     cyc = q[1:] * twice[_NEXT]  # 2 (xy, yz, zx)
     ww, xx, yy, zz = sq
-    R = np.empty((3, 3) + q.shape[1:], dtype=q.dtype)
+    R = np.empty((3, 3) + q.shape[1:], dtype=q.dtype) if out is None else out
     a, b = ww - zz, xx - yy
     np.add(a, b, out=R[0, 0, ...])
     np.subtract(a, b, out=R[1, 1, ...])

@@ -29,6 +29,7 @@ keys relative to the basis: each key's turn ``R_ak(w_k phi_fk)`` in key order, t
 stretches added linearly (see ``_BlendKernel``).
 """
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -426,6 +427,7 @@ class _PartedKernel:
         """Store contiguous per-part copies of ``arrays`` (name -> (..., m) array)."""
         m = len(field.faces)
         self.n, self.dtype = field.n, dtype
+        self._lock = threading.Lock()
         count = 2 if m >= _PARALLEL_FACES and thread_count() > 1 else 1
         bounds = np.linspace(0, m, count + 1).astype(np.int64)
         self.parts = []
@@ -441,7 +443,12 @@ class _PartedKernel:
         return [scatter @ products[c].reshape(-1) for c in range(3)]
 
     def _rhs(self, value):
-        """``G^T M T``, (n, 3) float64, for the frame's ``value`` (a time or weights)."""
+        """``G^T M T``, (n, 3) float64, for the frame's ``value`` (a time or weights); one
+        frame at a time (the parts keep work arrays between frames)."""
+        with self._lock:
+            return self._rhs_parts(value)
+
+    def _rhs_parts(self, value):
         if len(self.parts) == 1:
             columns, others = self._columns(value, self.parts[0]), None
         else:
@@ -532,24 +539,42 @@ class _FrameKernel(_PartedKernel):
         self._split(field, np.float32 if m >= _FLOAT32_FACES else np.float64, arrays)
 
     def _products(self, t, part):
-        angles = t * part["halves"]
-        cos, sin = np.cos(angles), np.sin(angles)
-        size = angles.shape[1]
-        coef = np.empty((2, 2, size), dtype=self.dtype)  # [cos|sin of phi, cos|sin of theta]
+        """(3 coordinates, 2 corners, m') products, in the part's own work arrays (made at its
+        first frame and reused: a frame allocates no array of the faces' size but the
+        quaternion's few rows)."""
+        work = part.get("work")
+        if work is None:
+            size = part["halves"].shape[1]
+            work = part["work"] = {
+                "angles": np.empty((2, size), self.dtype),
+                "sin": np.empty((2, size), self.dtype),
+                "coef": np.empty((2, 2, size), self.dtype),  # [cos|sin phi, cos|sin theta]
+                "q": np.empty((4, size), self.dtype),
+                "R": np.empty((3, 3, size), self.dtype),
+                "scaled": np.empty(part["vectors"].shape, self.dtype),
+                "products": np.empty((3, 2, size), self.dtype)}
+            if not self.linear:
+                work["factor"] = np.empty((3, size), self.dtype)
+        angles, sin, coef = work["angles"], work["sin"], work["coef"]
+        np.multiply(part["halves"], t, out=angles)
+        np.sin(angles, out=sin)
+        cos = np.cos(angles, out=angles)
         np.multiply(cos[0], cos[1], out=coef[0, 0])
         np.multiply(cos[0], sin[1], out=coef[0, 1])
         np.multiply(sin[0], cos[1], out=coef[1, 0])
         np.multiply(sin[0], sin[1], out=coef[1, 1])
-        R = kernels.quaternion_matrix(np.einsum("jn,jqn->qn", coef.reshape(4, size), part["basis"]))
+        q = np.einsum("jn,jqn->qn", coef.reshape(4, -1), part["basis"], out=work["q"])
+        R = kernels.quaternion_matrix(q, out=work["R"])
         if self.linear:
-            Sh = (1 - t) * part["vectors"][0]
+            Sh = np.multiply(part["vectors"][0], 1 - t, out=work["scaled"][0])
             Sh += t * part["vectors"][1]
-            return np.einsum("cjn,kjn->ckn", R, Sh)
-        factor = np.exp(t * part["mu"])
+            return np.einsum("cjn,kjn->ckn", R, Sh, out=work["products"])
+        factor = np.multiply(part["mu"], t, out=work["factor"])
+        np.exp(factor, out=factor)
         if "alpha" in part:
             factor += part["alpha"] * ((1 - t) + t * part["sigma"] - factor)
-        scaled = part["vectors"] * factor[:, None]
-        return np.einsum("cjn,jkn->ckn", R, scaled)  # (3 coordinates, 2 corners, n)
+        scaled = np.multiply(part["vectors"], factor[:, None], out=work["scaled"])
+        return np.einsum("cjn,jkn->ckn", R, scaled, out=work["products"])
 
     def rhs(self, t):
         """``G^T M T(t)``, (n, 3) float64."""
@@ -586,13 +611,18 @@ def _plane_stretch(x0, x1, gram):
     def dot(u, v):
         return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
 
+    # Squared stretches l solve l^2 - 2 m l + d = 0 with m half the trace and d the
+    # determinant of (H^T H)^-1 X^T X. Both are formed divided by det(H^T H) first, so no
+    # intermediate is of higher order than the fourth power of the edge length (the squared
+    # trace was of the eighth, which float32 flushes to zero: a blend of a tube with edges of
+    # 2.5e-6 to 5e-6 units was 8-9 % of its size off, now 6e-8 as at any other scale).
     a, b, c = dot(x0, x0), dot(x0, x1), dot(x1, x1)
     g00, g01, g11 = gram
-    det_h = g00 * g11 - g01 * g01
-    trace = a * g11 + c * g00 - 2.0 * b * g01
-    root = np.sqrt(np.maximum(trace * trace - 4.0 * det_h * (a * c - b * b), 0.0))
-    low = np.maximum(trace - root, 0.0) / (2.0 * det_h)
-    return np.sqrt(low), np.sqrt((trace + root) / (2.0 * det_h))
+    inv = 1.0 / (g00 * g11 - g01 * g01)
+    mean = (0.5 * (a * g11 + c * g00) - b * g01) * inv
+    det = (a * c - b * b) * inv
+    root = np.sqrt(np.maximum(mean * mean - det, 0.0))
+    return np.sqrt(np.maximum(mean - root, 0.0)), np.sqrt(mean + root)
 
 
 def _added_weight(w):
@@ -617,6 +647,16 @@ def _turned_share(added, Gh, Sh, gram, band, turns):
     return 1.0 - min(added, 1.0) * (1.0 - np.maximum(share, turned))
 
 
+def _weighted_sum(w, on, stack):
+    """``sum_k w_k stack[k]`` over the keys ``on`` (the nonzero weights), zeros when none is."""
+    if not len(on):
+        return np.zeros(stack.shape[1:], dtype=stack.dtype)
+    total = w[on[0]] * stack[on[0]]
+    for k in on[1:]:
+        total += w[k] * stack[k]
+    return total
+
+
 class _BlendKernel(_PartedKernel):
     """The right-hand side of an N-way blend at weights w.
 
@@ -638,35 +678,45 @@ class _BlendKernel(_PartedKernel):
             # Each key's stretch less the identity, S_k - I, as six entries (K, 6, m).
             "dS": np.stack([sym.exp(Y)[:, :, i, j] - (i == j) for i, j in kernels.SYM_PAIRS],
                            axis=1),
-            "h": field.corner_gradients,  # (2, 3, m)
+            # The corner gradients in the products' layout (3 coordinates, 2 corners, m).
+            "h": np.transpose(field.corner_gradients, (1, 0, 2)),
             # For keys on together (see _TRUST): (A_k - I) h (K, 3, 2, m), each key's in-plane
             # stretch band (2, K, m), its turn angle (K, m), the Gram entries of h (3, m).
             "lin": lin, "band": band, "turns": turns, "gram": gram})
 
     def _products(self, w, part):
+        """(3 coordinates, 2 corners, m') products; only the keys that are on are read, each
+        once, and every (3, 2, m') array is made once and then updated in place."""
+        on = np.flatnonzero(w)
+        size = part["halves"].shape[1]
         q = None
-        for k in np.flatnonzero(w):  # each key's turn, in key order
+        for k in on:  # each key's turn, in key order
             angle = w[k] * part["halves"][k]
-            turn = np.concatenate([np.cos(angle)[None], np.sin(angle) * part["axes"][k]])
+            turn = np.empty((4, size), dtype=self.dtype)
+            np.cos(angle, out=turn[0])
+            np.multiply(part["axes"][k], np.sin(angle), out=turn[1:])
             q = turn if q is None else kernels.quaternion_product(q, turn)
-        psi = np.einsum("k,kdm->dm", w, part["psi"])
-        theta = np.sqrt(np.einsum("dm,dm->m", psi, psi))
+        psi = _weighted_sum(w, on, part["psi"])
+        theta = np.sqrt(psi[0] * psi[0] + psi[1] * psi[1] + psi[2] * psi[2])
         half = 0.5 * theta
         scale = np.where(theta > 0, np.sin(half) / np.where(theta > 0, theta, 1.0), 0.5)
-        remainder = np.concatenate([np.cos(half)[None], scale * psi])
+        remainder = np.empty((4, size), dtype=self.dtype)
+        np.cos(half, out=remainder[0])
+        np.multiply(psi, scale, out=remainder[1:])
         q = remainder if q is None else kernels.quaternion_product(q, remainder)
         R = kernels.quaternion_matrix(q)
-        dS = np.einsum("k,kem->em", w, part["dS"])
-        h = part["h"]
-        v = h + np.stack(kernels.sym_apply(dS, (h[:, 0], h[:, 1], h[:, 2])), axis=1)
-        turned = np.einsum("cjn,kjn->ckn", R, v)
+        h = part["h"]  # (3, 2, m')
+        v = np.stack(kernels.sym_apply(_weighted_sum(w, on, part["dS"]), h))
+        v += h  # S(w) h
+        turned = np.einsum("cjn,jkn->ckn", R, v)
         added = _added_weight(w)
         if added <= 0.0:
             return turned
-        nz = np.flatnonzero(w)
-        Gh = np.transpose(h, (1, 0, 2)) + np.tensordot(w[nz], part["lin"][nz], axes=1)
-        alpha = _turned_share(added, Gh, np.transpose(v, (1, 0, 2)), part["gram"],
-                              part["band"][:, nz], part["turns"][nz])
+        Gh = h.copy()  # the linear sum's map G(w) h
+        for k in on:
+            Gh += w[k] * part["lin"][k]
+        alpha = _turned_share(added, Gh, v, part["gram"], part["band"][:, on],
+                              part["turns"][on])
         turned -= Gh
         turned *= alpha
         turned += Gh

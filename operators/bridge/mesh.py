@@ -25,12 +25,22 @@ def set_vertex_positions(mesh, positions):
     mesh.update()
 
 
+# The float32 buffer the writes hand to ``foreach_set`` (which copies it), kept between
+# writes: a live tool's frame converts its positions into it and allocates nothing.
+_write_buffer = np.empty(0, dtype=np.float32)
+
+
 def float32_buffer(positions, n):
-    """``(n, 3)`` positions as the flat float32 buffer ``foreach_set`` takes."""
-    arr = np.asarray(positions, dtype=np.float64)
+    """``(n, 3)`` positions as the flat float32 buffer ``foreach_set`` takes: the shared
+    write buffer, valid until the next call (pass it straight to ``foreach_set``)."""
+    global _write_buffer
+    arr = np.asarray(positions)
     if arr.shape != (n, 3):
         raise ValueError(f"positions: expected shape ({n}, 3), got {arr.shape}")
-    return np.ascontiguousarray(arr, dtype=np.float32).reshape(-1)
+    if _write_buffer.size != 3 * n:
+        _write_buffer = np.empty(3 * n, dtype=np.float32)
+    np.copyto(_write_buffer.reshape(n, 3), arr, casting="same_kind")
+    return _write_buffer
 
 
 def vertex_count(obj):
@@ -232,5 +242,8 @@ def triangles(mesh):
 
 
 def clear_caches():
-    """Forget cached triangles (after file load or undo, mesh pointers are new)."""
+    """Forget cached triangles (after file load or undo, mesh pointers are new) and the write
+    buffer."""
+    global _write_buffer
     _triangle_cache.clear()
+    _write_buffer = np.empty(0, dtype=np.float32)
