@@ -599,7 +599,10 @@ class _FrameKernel(_PartedKernel):
 # on top of the strongest key (the sum of the others, up to 1): one key alone, at any weight,
 # keeps the rotation-aware map everywhere, so the one-key blend stays the two-key morph.
 # The check costs a frame of the 100k-vertex benchmark blend 90 ms instead of 64 (medians,
-# interleaved in one run) while two keys are on; one key alone costs what it did.
+# interleaved in one run) while two keys are on; one key alone costs what it did. Reading
+# only the keys that are on brought it to 116 ms of CPU time where the blend before the check
+# takes 84 and with the first check 140 (medians of 18 frames each, interleaved in one run
+# on a loaded machine; x1.38 of the blend before it, the goal is x1.15).
 _TRUST = 0.97
 _TURN_FROM, _TURN_FULL = np.radians(180.0), np.radians(270.0)
 
