@@ -7,7 +7,11 @@ Methods
 -------
 ``"mvc"``: mean value coordinates (Ju, Schaefer and Warren 2005; closed forms in
 ``cage_mvc``). Linear precision: an affine map of the cage moves every point by exactly that
-map. A frame is one matrix product ``W^T V'`` with the dense (nv, n) weights.
+map. A frame is one matrix product ``W^T V'`` with the dense (nv, n) weights, stored as
+float32 and applied to the pose's residual from its best affine fit (``_LinearPlan``): exact
+for affine moves, otherwise within ~1e-7 of the cage size, which is the rounding of the float32
+positions Blender stores (measured on the bench's 100k points: edge-length noise 1.3e-4 at the
+tiniest edges against 1.8e-4 from rounding the float64 result to float32).
 
 ``"green"``: Green coordinates (Lipman, Levin and Cohen-Or 2008; ``cage_green``),
 ``x' = sum phi_i v'_i + sum psi_f s_f n'_f`` with the paper's per-face stretch factors s_f.
@@ -266,6 +270,12 @@ def _unit_frame(V):
     return 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
 
 
+def _unit_geometry(V, F):
+    """The cage's ``CageGeometry`` in unit-scale coordinates, with the centre and scale."""
+    center, size = _unit_frame(V)
+    return cage_mvc.CageGeometry((V - center) / size, F), center, size
+
+
 def _smoothstep(t):
     """C2 ramp 0 -> 1 on [0, 1], clamped outside."""
     t = np.clip(t, 0.0, 1.0)
@@ -433,50 +443,92 @@ class CagePlan:
         range from its start, so the result does not depend on what was deformed before."""
 
 
-class MeanValuePlan(CagePlan):
-    """Mean value coordinates: a frame is one product ``W^T V'``."""
+class _LinearPlan(CagePlan):
+    """Coordinates ``C`` (rows, n) over rows ``Q(V)`` of the cage pose: ``x' = C^T Q(V)``.
 
-    method = "mvc"
-
-    def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
-                 vertex_weights):
-        super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
-        self._vertex_weights = vertex_weights  # (nv, n)
-
-    @property
-    def weights(self):
-        """Mean value coordinates (n, nv) (a view of the stored weights)."""
-        return self._vertex_weights.T
-
-    def _evaluate(self, V, strengths):
-        return np.ascontiguousarray((V.T @ self._vertex_weights).T)
-
-
-class GreenPlan(CagePlan):
-    """Green coordinates: vertex and face coordinates over the cage and its scaled normals."""
-
-    method = "green"
+    Both methods reproduce every map ``Q(V0 A^T + t) = Q(V0) A^T + [t on the vertex rows]``
+    exactly (mean value: any affine map; Green: by linearity, since ``C^T Q(V0) = x`` and
+    the vertex coordinates sum to 1). A frame therefore splits the pose into its
+    least-squares affine fit ``(A, t)`` over the cage vertices and a residual,
+    ``x' = x A^T + t + C^T (Q(V) - Q(V0) A^T - t)``, and only the residual product uses the
+    stored float32 coordinates: half the memory read of float64 (the frame is bound by it),
+    exact for affine moves of the cage, ~1e-7 of the residual's size otherwise. The float64
+    coordinates are recomputed on request (``weights``, ``phi``, ``psi``)."""
 
     def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
                  coordinates):
         super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
-        self._green = coordinates  # (nv + nf, n)
+        self._coordinates = coordinates  # (rows, n) float32
+        self._fit_origin = cage_vertices.mean(axis=0)
+        rest = np.ones((len(cage_vertices), 4))
+        rest[:, :3] = cage_vertices - self._fit_origin
+        self._fit = np.linalg.pinv(rest)  # (4, nv): pose -> [A^T; t] about the origin
+        self._rest_about = np.ascontiguousarray((points - self._fit_origin).T)
+        self._rest_rows = self._rows(cage_vertices) - np.where(
+            np.arange(len(self._coordinates))[:, None] < len(cage_vertices),
+            self._fit_origin, 0.0)
+
+    def _rows(self, V):
+        return V
+
+    def _float64_coordinates(self):
+        geo, center, size = _unit_geometry(self.rest_cage, self.faces)
+        return _linear_coordinates(self.method, geo, size,
+                                   (self.rest_points - center) / size, np.float64)[0]
+
+    def _evaluate(self, V, strengths):
+        fit = self._fit @ V  # rows 0-2: A^T; row 3: the image of the fit origin
+        linear, moved = fit[:3], fit[3]
+        residual = self._rows(V) - self._rest_rows @ linear
+        residual[: self.n_cage_vertices] -= moved
+        residual = residual.astype(np.float32)
+        x = self._rest_about
+        out = np.empty((3, self.n_points))
+        for k in range(3):
+            # One float32 product per coordinate (measured faster than one (3, rows) x
+            # (rows, n) product, whose BLAS kernel is not bound by memory for 3 columns),
+            # and the affine part as whole-row operations (a (n, 3) x (3, 3) matmul is slow).
+            row = out[k]
+            row[:] = residual[:, k] @ self._coordinates
+            row += x[0] * linear[0, k]
+            row += x[1] * linear[1, k]
+            row += x[2] * linear[2, k]
+            row += moved[k]
+        return np.ascontiguousarray(out.T)
+
+
+class MeanValuePlan(_LinearPlan):
+    """Mean value coordinates: a frame is one product ``W^T V'`` (split as in
+    ``_LinearPlan``)."""
+
+    method = "mvc"
+
+    @property
+    def weights(self):
+        """Mean value coordinates (n, nv), float64 (recomputed on each request)."""
+        return self._float64_coordinates().T
+
+
+class GreenPlan(_LinearPlan):
+    """Green coordinates: vertex and face coordinates over the cage and its scaled normals."""
+
+    method = "green"
+
+    def _rows(self, V):
+        normals = mesh.face_normals(V, self.faces)
+        s = cage_green.stretch_factors(self.rest_cage, V, self.faces)
+        return np.concatenate([V, normals * s[:, None]])
 
     @property
     def phi(self):
-        """Green vertex coordinates (n, nv)."""
-        return self._green[: self.n_cage_vertices].T
+        """Green vertex coordinates (n, nv), float64 (recomputed on each request)."""
+        return self._float64_coordinates()[: self.n_cage_vertices].T
 
     @property
     def psi(self):
-        """Green face coordinates (n, nf) in world lengths."""
-        return self._green[self.n_cage_vertices:].T
-
-    def _evaluate(self, V, strengths):
-        normals = mesh.face_normals(V, self.faces)
-        s = cage_green.stretch_factors(self.rest_cage, V, self.faces)
-        Q = np.concatenate([V, normals * s[:, None]])
-        return np.ascontiguousarray((Q.T @ self._green).T)
+        """Green face coordinates (n, nf) in world lengths, float64 (recomputed on each
+        request)."""
+        return self._float64_coordinates()[self.n_cage_vertices:].T
 
 
 class LogExpPlan(CagePlan):
@@ -710,7 +762,7 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             raise ValueError(f"cutoff: expected 0 <= lo < hi <= 1, got {cutoff!r}")
         cutoff = (lo, hi)
 
-    center, size = _unit_frame(V)
+    geo, center, size = _unit_geometry(V, F)
     lo_box, hi_box = V.min(axis=0), V.max(axis=0)
     in_box = np.all((X >= lo_box) & (X <= hi_box), axis=1)
     if not np.any(in_box):
@@ -718,47 +770,17 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
             "the cage encloses none of the points (all lie outside its bounding box); "
             "move or enlarge the cage around the mesh and bind again"
         )
-    geo = cage_mvc.CageGeometry((V - center) / size, F)
     Xu = (X - center) / size
     n, nv, nf = len(X), len(V), len(F)
 
-    inside = np.zeros(n, dtype=bool)
-    on_cage = np.zeros(n, dtype=bool)
-
-    if method == "mvc":
-        W = np.empty((nv, n))
-
-        def work(s, e):
-            vertex, _, ins, on = _mvc_chunk(geo, Xu[s:e], vertices=True, shares=False)
-            W[:, s:e] = vertex
-            inside[s:e] = ins
-            on_cage[s:e] = on
-
-        map_chunks(work, n, chunk_size, threads, progress)
-        weights = {"vertex_weights": W}
-
-    elif method == "green":
-        G = np.empty((nv + nf, n))
-
-        def work(s, e):
-            phi, psi, winding, h, d, on = cage_green.chunk(geo, Xu[s:e])
-            ins = winding > 0.5
-            out = np.flatnonzero(~ins)
-            if len(out):
-                # Continuation through the faces, blended by the mean value face shares.
-                _, shares, _, _ = _mvc_chunk(geo, Xu[s:e][out], vertices=False)
-                alpha = d[:, :, out] * geo.inv_height[:, :, None] * shares[:, None, :]
-                phi[:, out] += geo.scatter @ alpha.reshape(3 * nf, -1)
-                psi[:, out] -= shares * h[:, out]
-            G[:nv, s:e] = phi
-            G[nv:, s:e] = psi * size
-            inside[s:e] = ins
-            on_cage[s:e] = on.any(axis=0)
-
-        map_chunks(work, n, chunk_size, threads, progress)
-        weights = {"coordinates": G}
+    if method in ("mvc", "green"):
+        coordinates, inside, on_cage = _linear_coordinates(
+            method, geo, size, Xu, np.float32, chunk_size, threads, progress)
+        weights = {"coordinates": coordinates}
 
     else:
+        inside = np.zeros(n, dtype=bool)
+        on_cage = np.zeros(n, dtype=bool)
         blocks = {}
         WF = np.empty((n, nv), dtype=np.float32)
 
@@ -782,6 +804,46 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
     if n_out:
         notes.append(outside_warning(method, n_out, n))
     return _PLANS[method](X.copy(), V.copy(), F, inside, on_cage, notes, **weights)
+
+
+
+def _linear_coordinates(method, geo, size, Xu, dtype, chunk_size=DEFAULT_CHUNK, threads=None,
+                        progress=None):
+    """Mean value (nv, n) or Green (nv + nf, n: vertex rows, then face rows in world
+    lengths) coordinates of the unit-scale points ``Xu`` in the cage ``geo``, stored as
+    ``dtype``; plus the inside and on-cage masks (n,)."""
+    n, nv, nf = len(Xu), geo.nv, geo.nf
+    inside = np.zeros(n, dtype=bool)
+    on_cage = np.zeros(n, dtype=bool)
+    if method == "mvc":
+        C = np.empty((nv, n), dtype=dtype)
+
+        def work(s, e):
+            vertex, _, ins, on = _mvc_chunk(geo, Xu[s:e], vertices=True, shares=False)
+            C[:, s:e] = vertex
+            inside[s:e] = ins
+            on_cage[s:e] = on
+
+    else:
+        C = np.empty((nv + nf, n), dtype=dtype)
+
+        def work(s, e):
+            phi, psi, winding, h, d, on = cage_green.chunk(geo, Xu[s:e])
+            ins = winding > 0.5
+            out = np.flatnonzero(~ins)
+            if len(out):
+                # Continuation through the faces, blended by the mean value face shares.
+                _, shares, _, _ = _mvc_chunk(geo, Xu[s:e][out], vertices=False)
+                alpha = d[:, :, out] * geo.inv_height[:, :, None] * shares[:, None, :]
+                phi[:, out] += geo.scatter @ alpha.reshape(3 * nf, -1)
+                psi[:, out] -= shares * h[:, out]
+            C[:nv, s:e] = phi
+            C[nv:, s:e] = psi * size
+            inside[s:e] = ins
+            on_cage[s:e] = on.any(axis=0)
+
+    map_chunks(work, n, chunk_size, threads, progress)
+    return C, inside, on_cage
 
 
 def outside_warning(method, n_outside, n):
