@@ -633,6 +633,18 @@ class LogExpPlan(CagePlan):
         principal = np.zeros((self.n_cage_faces, 3))
         principal[usable] = so3.log(R[usable])
         prev = self._previous_logs
+        # Fast path, two calls instead of one per tree level: guess every face's branch from
+        # its own previous value, then check each face against its parent's guess as the
+        # walk below would. Where every face agrees, the walk gives the guess (by induction
+        # from the roots, which use their previous values too); else walk.
+        guess = np.where(usable[:, None], so3.nearest_branch(principal, prev), prev)
+        parent = self._forest.parent
+        child = parent >= 0
+        ref = prev.copy()
+        ref[child] = guess[parent[child]] + prev[child] - prev[parent[child]]
+        if np.array_equal(np.where(usable[:, None], so3.nearest_branch(principal, ref), ref),
+                          guess):
+            return guess
         omega = np.empty_like(principal)
         for level, idx in enumerate(self._forest.levels):
             parent = self._forest.parent[idx]
