@@ -1,0 +1,96 @@
+"""core.cage frames: mean value and Green frames with float32 coordinates (issue 11's frame
+goals), and the log-exp rotation branches over a spin.
+
+The mean value and Green frames apply float32 coordinates to the cage pose's residual from its
+affine fit. What users rely on: affine moves of the cage (mean value) and similarities (Green)
+stay exact, every other pose lands within the rounding of the float32 positions Blender
+stores, and the float64 coordinates the plans report are the method's own."""
+
+import numpy as np
+import pytest
+
+from cage_meshes import box_cage, icosphere, random_affine, rel_err, twist
+from core import cage, mesh, so3
+
+# Agreement of a float32-coordinate frame with the float64 product, relative to the size of
+# the deformed points: float32 rounding of the coordinates and of their sums over ~100 cage
+# rows (Blender's own float32 positions round at ~6e-8 of a coordinate).
+FLOAT32_RTOL = 1e-6
+EXACT_RTOL = 1e-9
+
+CAGE_V, CAGE_F = box_cage(4, size=(1.0, 0.9, 1.1))
+SPHERE_V, _ = icosphere(2)
+# Points inside, plus a few outside (Green continues them through the faces).
+POINTS = np.concatenate([0.6 * SPHERE_V + [0.05, -0.03, 0.04], 1.3 * SPHERE_V[:12]])
+
+
+def bend(V, amount=1.0):
+    x, y, z = V.T
+    out = twist(V, 40.0 * amount)
+    out[:, 0] += 0.25 * amount * z * z
+    return out + 0.1 * np.stack([np.sin(3 * y), np.cos(2 * x), np.sin(x * z)], axis=1)
+
+
+def float64_frame(binding, V):
+    """The frame as the float64 product of the method's coordinates with the pose."""
+    if binding.method == "mvc":
+        return binding.weights @ V
+    normals = mesh.face_normals(V, binding.faces)
+    s = cage.cage_green.stretch_factors(binding.rest_cage, V, binding.faces)
+    return binding.phi @ V + binding.psi @ (normals * s[:, None])
+
+
+@pytest.fixture(scope="module")
+def bindings():
+    return {m: cage.bind(POINTS, CAGE_V, CAGE_F, m) for m in ("mvc", "green")}
+
+
+@pytest.mark.parametrize("method", ["mvc", "green"])
+@pytest.mark.parametrize("amount", [0.3, 1.0, 2.5])
+def test_frames_agree_with_the_float64_coordinates(bindings, method, amount):
+    b = bindings[method]
+    V = bend(CAGE_V, amount)
+    expected = float64_frame(b, V)
+    assert rel_err(b.evaluate(V), expected) <= FLOAT32_RTOL
+
+
+@pytest.mark.parametrize("method", ["mvc", "green"])
+def test_float64_coordinates_reproduce_the_points(bindings, method):
+    """The reported coordinates are float64 and reproduce the rest points to rounding."""
+    b = bindings[method]
+    assert rel_err(float64_frame(b, CAGE_V), POINTS) <= 1e-13
+    W = b.weights if method == "mvc" else b.phi
+    assert W.dtype == np.float64
+    np.testing.assert_allclose(W.sum(axis=1), 1.0, rtol=0, atol=1e-12)
+
+
+def test_mvc_affine_moves_stay_exact_far_from_rest(rng):
+    """Large affine maps and translations far from the origin: the float32 part sees only
+    the residual, which is zero."""
+    b = cage.bind(POINTS, CAGE_V, CAGE_F, "mvc")
+    for _ in range(5):
+        A, t = random_affine(rng, stretch=3.0)
+        t = 1e3 * t
+        assert rel_err(b.evaluate(CAGE_V @ A.T + t), POINTS @ A.T + t) <= EXACT_RTOL
+
+
+def test_green_similarities_stay_exact_far_from_rest(rng):
+    b = cage.bind(POINTS, CAGE_V, CAGE_F, "green")
+    for _ in range(5):
+        L = 3.0 * so3.exp(rng.normal(size=3) * 2.0)
+        t = 1e3 * rng.normal(size=3)
+        assert rel_err(b.evaluate(CAGE_V @ L.T + t), POINTS @ L.T + t) <= EXACT_RTOL
+
+
+def test_logexp_spin_over_frames_keeps_turning():
+    """A cage spun about a tilted axis in 35-degree steps up to two and a half turns: every
+    frame is the rigid rotation of the points (branches tracked from frame to frame)."""
+    inner = POINTS[: len(SPHERE_V)]
+    b = cage.bind(inner, CAGE_V, CAGE_F, "logexp")
+    axis = np.array([0.3, 0.5, 0.8]) / np.linalg.norm([0.3, 0.5, 0.8])
+    o = b._origin
+    for degrees in range(0, 900, 35):
+        R = so3.exp(np.radians(degrees) * axis)
+        out = b.evaluate((CAGE_V - o) @ R.T + o, rotation=0.5)
+        half = so3.exp(np.radians(0.5 * degrees) * axis)
+        assert rel_err(out, (inner - o) @ half.T + o) <= 1e-6, degrees
