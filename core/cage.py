@@ -818,7 +818,6 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
     return _PLANS[method](X.copy(), V.copy(), F, inside, on_cage, notes, **weights)
 
 
-
 def _linear_coordinates(method, geo, size, Xu, dtype, chunk_size=DEFAULT_CHUNK, threads=None,
                         progress=None):
     """Mean value (nv, n) or Green (nv + nf, n: vertex rows, then face rows in world
