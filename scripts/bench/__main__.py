@@ -54,7 +54,14 @@ GOALS = {
     "edit_stretch_p95": [("<", "laplacian_deform_stretch_p95")],
     "cage_bind_s_100k": [("<=", 10.0), ("<", "meshdeform_bind_s_100k")],
     "cage_frame_ms_100k": [("<=", 15.0)],
+    "cage_green_frame_ms_100k": [("<=", 15.0)],
     "cage_logexp_frame_ms_100k": [("<=", 50.0)],
+    # Issue 11: Make Cage on a 100k-vertex mesh.
+    "cage_make_s_100k": [("<=", 5.0)],
+    # Issue 15's cage rows: 200k points, the ~250-vertex cage.
+    "cage_bind_s_200k": [("<=", 5.0)],
+    "cage_frame_ms_200k": [("<=", 15.0)],
+    "cage_logexp_frame_ms_200k": [("<=", 30.0)],
     "cage_bind_peak_mb_100k": [("<=", 600.0)],
     # The issue's bind goal, for Bind as a user presses it (bench_cage_blender).
     "cage_blender_bind_s_100k": [("<=", 10.0), ("<", "meshdeform_bind_s_100k")],
@@ -74,6 +81,7 @@ BASELINES = {
     "cage_bind_s_100k": ["meshdeform_bind_s_100k"],
     "cage_frame_ms_100k": ["meshdeform_frame_ms_100k"],
     "cage_logexp_frame_ms_100k": ["meshdeform_frame_ms_100k"],
+    "cage_green_frame_ms_100k": ["meshdeform_frame_ms_100k"],
     "cage_blender_bind_s_100k": ["meshdeform_bind_s_100k", "cage_bind_s_100k"],
     "cage_blender_frame_ms_100k": ["meshdeform_frame_ms_100k", "cage_frame_ms_100k"],
     "pointcache_bake_peak_mb_90k_400": ["pointcache_inmemory_peak_mb_90k_400"],

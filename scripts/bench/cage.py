@@ -6,7 +6,11 @@ amount changes every frame.
   ``evaluate`` (median of 21 poses); the same for Green coordinates and for log-exp (one bind
   each; log-exp frames with global strengths and with a per-face stretch strength);
 - memory (fresh processes): the resident-set peak growth of one mean value bind and of one
-  log-exp bind, and what each binding keeps.
+  log-exp bind, and what each binding keeps;
+- 200k points (a fresh process; issue 15's cage rows): the same cage around a finer wavy
+  ellipsoid (200,256 points), one mean value bind and one log-exp bind, their frames;
+- Make Cage (``cage_make.enclosing_cage``, default 200 faces) around the 100k-vertex wavy
+  ellipsoid mesh (median of 3).
 """
 
 import gc
@@ -15,9 +19,12 @@ import time
 import numpy as np
 
 from ..common import process as P
-from ..common.meshes import box_cage, cage_pose, triangles, wavy_ellipsoid
+from ..common.meshes import box_cage, cage_pose, grid_quads, triangles, wavy_ellipsoid
 
 BIND_REPEATS, FRAMES = 5, 21
+MAKE_REPEATS = 3
+# The 200k ellipsoid: rings x segments points.
+RINGS_200K, SEGMENTS_200K = 448, 447
 PART_TIMEOUT = 900
 
 
@@ -61,7 +68,38 @@ def core_part():
     out["cage_logexp_regions_frame_ms_100k"] = _frames(binding, V, FRAMES, stretch=regions)
     W = binding.face_weights  # dense (n, nf), made on request: after the timings
     notes["logexp_weight_density"] = np.count_nonzero(W) / W.size
+    binding = W = None
+    gc.collect()
+    out["cage_make_s_100k"] = P.stats(_make_cage_seconds())
     return out, notes
+
+
+def _make_cage_seconds():
+    from core import cage, cage_make
+
+    X, F = wavy_ellipsoid(), triangles(grid_quads(317, 316))
+    times, (V, T) = P.seconds(lambda: cage_make.enclosing_cage(X, F), MAKE_REPEATS)
+    binding = cage.bind(X[::50], V, T, "mvc")  # what Make Cage offers to: Bind works
+    if binding.outside.any():
+        raise RuntimeError("Make Cage left points outside its cage")
+    return times
+
+
+def scale_part(folder=None):
+    """Issue 15's cage rows: 200k points, the same ~250-vertex cage."""
+    from core import cage
+
+    V, quads = box_cage((1.2, 1.0, 1.6), (7, 6, 6))
+    F, X = triangles(quads), wavy_ellipsoid(RINGS_200K, SEGMENTS_200K)
+    out = {"points": len(X)}
+    for method, key in (("mvc", ""), ("logexp", "_logexp")):
+        binding = None
+        gc.collect()
+        t0 = time.perf_counter()
+        binding = cage.bind(X, V, F, method)
+        out[f"cage{key}_bind_s_200k"] = time.perf_counter() - t0
+        out[f"cage{key}_frame_ms_200k"] = _frames(binding, V, FRAMES)
+    return out
 
 
 def memory_part(method, folder):
@@ -80,6 +118,10 @@ def run():
              "cage_bind_retained_mb_100k": P.single(memory["retained_mb"]),
              "cage_logexp_bind_peak_mb_100k": P.single(logexp["peak_mb"]),
              "cage_logexp_bind_retained_mb_100k": P.single(logexp["retained_mb"])}
+    scale = P.run_part(__name__, "scale", PART_TIMEOUT)
+    notes_200k = scale.pop("points")
+    for key, value in scale.items():
+        table[key] = P.single(value) if key.endswith("_s_200k") else value
     core, notes = core_part()
     table.update(core)
     return P.report(
@@ -88,8 +130,9 @@ def run():
         table, [P.peak_note(memory),
                 (f"checks: {notes['outside']} points outside; mean value affine error "
                  f"{notes['mvc_affine_error_rel']:.1e} of the size; log-exp weights "
-                 f"{100 * notes['logexp_weight_density']:.0f}% nonzero")])
+                 f"{100 * notes['logexp_weight_density']:.0f}% nonzero"),
+                f"200k rows: {notes_200k:,} points in the same cage"])
 
 
 if __name__ == "__main__":
-    raise SystemExit(P.serve_part({"memory": memory_part}))
+    raise SystemExit(P.serve_part({"memory": memory_part, "scale": scale_part}))
