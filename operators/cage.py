@@ -1,4 +1,4 @@
-"""Cage deformation operators: Make Cage, Bind (with progress), Apply as Shape Key, Bake,
+"""Cage deformation operators: Make Cage, Bind, Apply as Shape Key, Bake,
 Unbind."""
 
 import bpy
@@ -18,15 +18,6 @@ class LOGEXP_OT_cage_bind(_Cage, common.Bind, bpy.types.Operator):
 
     bl_idname = "logexp.cage_bind"
     bl_label = "Bind Cage"
-
-    def build(self, context, obj):
-        wm = context.window_manager
-        wm.progress_begin(0, 100)
-        try:
-            return self.runtime.build_plan(
-                obj, progress=lambda f: wm.progress_update(int(100 * f)))
-        finally:
-            wm.progress_end()
 
     def bound_message(self, obj):
         return f'Bound "{obj.name}" to cage "{obj.logexp_cage.cage.name}"'

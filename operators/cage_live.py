@@ -10,7 +10,7 @@ import numpy as np
 
 from ..core import cage as cage_core
 from ..core import mesh as mesh_core
-from . import bridge, live, plans
+from . import bridge, jobs, live, plans
 
 RESULT_KEY = "LogExp Cage"
 METHOD = {"MVC": "mvc", "GREEN": "green", "LOGEXP": "logexp"}
@@ -69,9 +69,10 @@ class CageRuntime(live.Runtime):
         return (bridge.object_id(s.cage) if s.cage else None, s.method,
                 bridge.vertex_count(obj))
 
-    def build_plan(self, obj, rest_cage=None, progress=None, frame=None):
+    def build_steps(self, obj, fresh=False, rest_cage=None, frame=None):
         """Bind the mesh to the cage as it is now (or to a given rest cage, in a given
-        ``world_frame``); the rest cage and frame are kept for the frames to come."""
+        ``world_frame``); the rest cage and frame are kept for the frames to come
+        (``live.Runtime.build_steps``)."""
         self.check_object(obj)
         s = obj.logexp_cage
         rest_cage = rest_cage if rest_cage is not None else current_cage(obj)
@@ -79,9 +80,10 @@ class CageRuntime(live.Runtime):
         V_rest, F_rest = rest_cage
         rest = live.checked_positions(obj, bridge.rest_positions(obj))
         V_rest = mesh_core.check_positions(V_rest, f'the cage "{s.cage.name}"')
-        binding = cage_core.bind(rest @ frame, V_rest @ frame, F_rest,
-                                 method=METHOD[s.method],
-                                 **({"progress": progress} if progress is not None else {}))
+        method = METHOD[s.method]
+        yield 0.05
+        binding = yield jobs.Offload(lambda progress: cage_core.bind(
+            rest @ frame, V_rest @ frame, F_rest, method=method, progress=progress), 0.05, 1.0)
         self._rest_cages[bridge.object_id(obj)] = rest_cage
         self._frames[bridge.object_id(obj)] = frame
         return binding
@@ -110,7 +112,7 @@ class CageRuntime(live.Runtime):
         frame = self._frames.get(bridge.object_id(obj))
         if frame is None and "bind_frame" in s:
             frame = np.array(s["bind_frame"], dtype=np.float64).reshape(3, 3)
-        return self.build_plan(obj, rest, frame=frame)
+        return jobs.run(self.build_steps(obj, rest_cage=rest, frame=frame))
 
     def strengths(self, obj, n_cage, depsgraph=None):
         """Per-cage-vertex strengths of rotation, scale and stretch: the slider value (as

@@ -12,7 +12,7 @@ its ``runtime`` (or list) in class attributes, e.g.::
 
 import bpy
 
-from . import bridge, live
+from . import bridge, jobs, live
 
 
 def active_mesh(cls, context):
@@ -85,34 +85,127 @@ def solver_note(plan):
     return f", {SOLVER_NOTES.get(backend, 'solver: ' + str(backend))}" if backend else ""
 
 
-class Bind(OnActiveMesh):
-    """Bind the active mesh with ``runtime`` (again, when it is bound) and show the result."""
+class _CurrentContext:
+    """Blender's context as it is when an attribute is read (a modal operator's work runs in
+    calls after the one that started it)."""
+
+    def __getattr__(self, name):
+        return getattr(bpy.context, name)
+
+
+class Long:
+    """An operator whose work may take long (a bind, a bake). ``work(context, obj)`` is the
+    job's generator (``jobs``); it returns the (report type, message) pairs to report.
+
+    ``execute`` runs the work at once, with the progress cursor (and in background runs a
+    printed line at every tenth, unless ``prints_progress`` is False). ``invoke`` with a
+    window runs it modally from a timer: progress in the status bar, the rest of the input
+    held, Esc cancels. A cancelled or failed job reports it and returns CANCELLED with the
+    user's data as it was."""
+
+    prints_progress = True
+    TICK = 0.05  # seconds between two steps of a modal run
+    STEP = 0.1  # seconds of work per step (the offloaded core runs on meanwhile)
+
+    def work(self, context, obj):
+        raise NotImplementedError
+
+    def _new_job(self, context, work_context=None):
+        obj = context.active_object
+        return jobs.Job(self.work(work_context or context, obj),
+                        f'{self.bl_label} "{obj.name}"')
+
+    def _end(self, outcome):
+        """Report what ``outcome()`` (the job's result, or what it raised) says."""
+        try:
+            reports = outcome()
+        except jobs.Cancelled as err:
+            self.report({"WARNING"}, str(err))
+            return {"CANCELLED"}
+        except (ValueError, OSError, RuntimeError) as err:  # Blender raises RuntimeError
+            return cancel(self, err)
+        for kind, message in reports:
+            self.report(kind, message)
+        return {"FINISHED"}
+
+    def execute(self, context):
+        job = self._new_job(context)
+        display = bridge.ProgressDisplay(context, job.text, printed=self.prints_progress)
+        job.on_progress = lambda j: display.update(j.fraction)
+        try:
+            result = self._end(job.run)
+            if result == {"FINISHED"}:
+                display.update(1.0)
+            return result
+        finally:
+            display.end()
+
+    def invoke(self, context, event):
+        if context.window is None or bpy.app.background:
+            return self.execute(context)
+        # The work runs in later modal calls, when invoke's context is no longer valid.
+        self._job = self._new_job(context, _CurrentContext())
+        self._display = bridge.ProgressDisplay(context, self._job.text,
+                                               hint="  (Esc to cancel)")
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(self.TICK, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        job = self._job
+        if event.type == "ESC" and event.value == "PRESS":
+            job.cancel()
+        elif event.type != "TIMER":
+            return {"RUNNING_MODAL"}  # the file stays as the work found it until it ends
+        error = None
+        try:
+            done = job.step(self.STEP)
+        except BaseException as err:  # noqa: BLE001 - reported by _end
+            done, error = True, err
+        if not done:
+            self._display.update(job.fraction)
+            return {"RUNNING_MODAL"}
+        self._stop(context)
+
+        def outcome():
+            if error is not None:
+                raise error
+            return job.result
+
+        return self._end(outcome)
+
+    def cancel(self, context):
+        """Blender stops the modal run (a file load, the window closed): drop the work."""
+        self._job.close()
+        self._stop(context)
+
+    def _stop(self, context):
+        context.window_manager.event_timer_remove(self._timer)
+        self._display.end()
+
+
+class Bind(Long, OnActiveMesh):
+    """Bind the active mesh with ``runtime`` (again, when it is bound) and show the result.
+    The plan is built before anything changes: a cancelled or failed Bind leaves the object
+    as it was (bound as before, or not bound)."""
 
     runtime = None
-
-    def build(self, context, obj):
-        """The plan the object's settings describe (ValueError on bad input)."""
-        return self.runtime.build_plan(obj)
 
     def bound_message(self, obj):
         return f'Bound "{obj.name}"'
 
-    def execute(self, context):
-        obj = context.active_object
+    def work(self, context, obj):
         runtime = self.runtime
-        try:
-            runtime.check_object(obj)
-            if runtime.settings(obj).bound:
-                runtime.unbind(obj)
-            runtime.forget(obj)
-            plan = self.build(context, obj)
-        except ValueError as err:
-            return cancel(self, err)
+        runtime.check_object(obj)
+        plan = yield from runtime.build_steps(obj, fresh=True)
+        # From here on without a yield: nothing can stop it half way.
+        if runtime.settings(obj).bound:
+            runtime.unbind(obj)
+        runtime.forget(obj)
         pin_preferred(runtime.settings(obj))
         runtime.bind(context, obj, plan)
-        for kind, message in self.bound_reports(obj, plan, getattr(plan, "warnings", [])):
-            self.report(kind, message)
-        return {"FINISHED"}
+        return self.bound_reports(obj, plan, getattr(plan, "warnings", []))
 
     def bound_reports(self, obj, plan, notes):
         """(report type, message) pairs for a successful Bind: the bound message with the
@@ -152,38 +245,37 @@ class ApplyAsShapeKey(OnBoundMesh):
         return {"FINISHED"}
 
 
-class BakePointCache(OnBoundMesh):
+class BakePointCache(Long, OnBoundMesh):
     """Bake the frame range to a point cache played by a Mesh Cache modifier, then unbind.
 
     The runtime's ``restart`` drops state carried from earlier frames (rotation tracking) so
     the bake is the same whatever frame the user was on."""
 
+    prints_progress = False  # the bake prints its frames
+
     def bake_point_cache(self, context, obj):
-        """Bake and unbind; returns the message to report (ValueError, OSError on failure,
-        with nothing changed: the unbind comes last)."""
+        """Bake and unbind (job steps); returns the message to report (ValueError, OSError on
+        failure, with nothing changed: the unbind comes last)."""
         runtime = self.runtime
         s = runtime.settings(obj)
         runtime.check_object(obj)
         plan = runtime.get_plan(obj)
         runtime.restart(obj, plan)
-        path = live.bake_point_cache(context, obj, lambda: runtime.evaluate(obj, plan),
-                                     s.frame_start, s.frame_end, s.cache_path, runtime.tool)
+        path = yield from live.bake_point_cache(
+            context, obj, lambda: runtime.evaluate(obj, plan), s.frame_start, s.frame_end,
+            s.cache_path, runtime.tool)
         runtime.unbind(obj)
         return (f"Baked frames {s.frame_start}-{s.frame_end} to {path} and added a Mesh Cache "
                 "modifier")
 
     def bake(self, context, obj):
-        return self.bake_point_cache(context, obj)
+        """The bake's job steps; returns the message to report."""
+        return (yield from self.bake_point_cache(context, obj))
 
-    def execute(self, context):
-        obj = context.active_object
-        try:
-            with bridge.all_or_nothing(obj):  # a failed bake leaves the object as it was
-                message = self.bake(context, obj)
-        except (ValueError, OSError, RuntimeError) as err:  # Blender raises RuntimeError
-            return cancel(self, err)
-        self.report({"INFO"}, message)
-        return {"FINISHED"}
+    def work(self, context, obj):
+        with bridge.all_or_nothing(obj):  # a failed or cancelled bake leaves it as it was
+            message = yield from self.bake(context, obj)
+        return [({"INFO"}, message)]
 
 
 class _ListOperator(OnActiveMesh):

@@ -19,12 +19,30 @@ import numpy as np
 
 from ..core import inbetween as path_core
 from ..core import poisson, polar
-from . import bridge, live, plans
+from . import bridge, jobs, live, plans
 
 RESULT_KEY = "LogExp Edit"
 BLEND = {"LOGEXP": "logexp", "LINEAR": "linear"}
 MODE = {"ARAP": "arap", "HARMONIC": "harmonic"}
 SETTLE_SECONDS = 0.3
+# The add-on preference "Live Preview Quality" (ui/preferences.py): what a viewport update
+# of an ARAP edit solves. FAST: at most one ARAP iteration; BALANCED: the object's Live
+# Iterations; FINAL: every update iterated until converged (no settle pass needed).
+PREVIEW_QUALITIES = ("FAST", "BALANCED", "FINAL")
+_quality_source = None
+
+
+def read_preview_quality_from(source):
+    """Read the Live Preview Quality from ``source()`` (the preferences install it; None:
+    BALANCED), at every live update, so a change or a reload of the preferences holds at once."""
+    global _quality_source
+    _quality_source = source
+
+
+def preview_quality():
+    """The Live Preview Quality now: one of PREVIEW_QUALITIES."""
+    value = _quality_source() if _quality_source is not None else None
+    return value if value in PREVIEW_QUALITIES else "BALANCED"
 _EULER_STEP = math.radians(60.0)  # channel samples closer than 180 deg: no branch is skipped
 
 
@@ -67,9 +85,9 @@ class EditRuntime(live.Runtime):
         return (s.anchor_group, tuple(h.vertex_group for h in s.handles), s.order) \
             + bridge.counts(obj)
 
-    def build_plan(self, obj):
-        """Weights and factorisation for the object's settings. Raises ValueError on bad
-        input."""
+    def build_steps(self, obj, fresh=False):
+        """Weights and factorisation for the object's settings (``live.Runtime.build_steps``).
+        Raises ValueError on bad input."""
         self.check_object(obj)
         s = obj.logexp_edit
         if not len(s.handles):
@@ -104,12 +122,14 @@ class EditRuntime(live.Runtime):
         # Bound in the mesh's world shape (the Poisson and ARAP solves measure lengths and
         # angles), so an unapplied scale edits it as the mesh with its scale applied: the
         # shape at Bind (saved with the file as bind_matrix) when rebuilt after a load.
-        frame = bridge.world_stretch(obj) if not s.bound else polar.stretch(
+        frame = bridge.world_stretch(obj) if fresh or not s.bound else polar.stretch(
             _matrix(s.bind_matrix)[:3, :3])
         rest = live.checked_positions(obj, bridge.rest_positions(obj))
-        plan = poisson.bind(rest @ frame, faces, anchor, handles,
-                            order=int(s.order), blend=BLEND[s.blend], mode=MODE[s.mode],
-                            live_iterations=s.live_iterations)
+        options = dict(order=int(s.order), blend=BLEND[s.blend], mode=MODE[s.mode],
+                       live_iterations=s.live_iterations)
+        yield 0.1
+        plan = yield jobs.Offload(lambda _progress: poisson.bind(
+            rest @ frame, faces, anchor, handles, **options), 0.1, 1.0)
         self._frames[bridge.object_id(obj)] = frame
         return plan
 
@@ -185,7 +205,18 @@ class EditRuntime(live.Runtime):
         mats = [bridge.world_matrix(bridge.evaluated(obj, depsgraph))] + [
             bridge.world_matrix(c) if c else np.zeros((4, 4)) for c in controls]
         channels = [bridge.rotation_euler(c) if c else () for c in controls]
-        return (np.array(mats), tuple(channels), s.blend, s.mode, s.live_iterations)
+        return (np.array(mats), tuple(channels), s.blend, s.mode, s.live_iterations,
+                preview_quality())
+
+    @staticmethod
+    def live_iterations(obj):
+        """ARAP iterations of a viewport update of ``obj`` as the Live Preview Quality
+        preference says, or None for a final (converged) solve."""
+        s = obj.logexp_edit
+        quality = preview_quality()
+        if quality == "FINAL":
+            return None
+        return min(1, s.live_iterations) if quality == "FAST" else s.live_iterations
 
     def evaluate(self, obj, plan=None, inputs=None, live_quality=False, depsgraph=None):
         """Positions at final quality (Bake, Apply, renders), or at live quality; mesh and
@@ -199,7 +230,7 @@ class EditRuntime(live.Runtime):
         bridge.check_world_stretch(obj, frame)
         transforms, references = self.handle_transforms(obj, frame, depsgraph)
         X = plan.evaluate(transforms, rotation_reference=references,
-                          iterations=plan.live_iterations if live_quality else None)
+                          iterations=self.live_iterations(obj) if live_quality else None)
         X = X @ np.linalg.inv(frame)
         for h, log in zip(s.handles, plan.handle_logs):
             h.last_log = tuple(float(v) for v in log)
@@ -208,7 +239,8 @@ class EditRuntime(live.Runtime):
 
     def evaluate_live(self, obj, inputs, depsgraph=None):
         quick = obj.logexp_edit.mode == "ARAP" and not bridge.is_rendering() \
-            and not bridge.is_render_depsgraph(depsgraph)
+            and not bridge.is_render_depsgraph(depsgraph) \
+            and self.live_iterations(obj) is not None
         X = self.evaluate(obj, inputs=inputs, live_quality=quick, depsgraph=depsgraph)
         if quick:
             self._settling.add(bridge.object_id(obj))

@@ -27,7 +27,7 @@ import numpy as np
 from bpy.app.handlers import persistent
 
 from ..core import mesh as mesh_core
-from . import bridge, plans
+from . import bridge, jobs, plans
 
 _tools = []
 _busy = False
@@ -266,40 +266,39 @@ def checked_positions(obj, positions, key=None):
 
 def bake_point_cache(context, obj, evaluate, frame_start, frame_end, path, tool):
     """Write ``evaluate()`` at every frame of the range into a PC2 file and add a Mesh Cache
-    modifier that plays it. ``evaluate`` is called after ``frame_set`` of each frame; the live
+    modifier that plays it, as the steps of a job (``jobs``: it yields after each frame, so
+    Esc stops it there). ``evaluate`` is called after ``frame_set`` of each frame; the live
     handlers are paused meanwhile (each frame is solved once). An empty ``path`` means
     ``default_cache_path``. Returns the absolute path written.
 
     Each frame goes to disk as it is made (memory does not grow with the frame count), into
     a temporary file beside the cache that replaces it only once every frame is written and
-    the modifier added: on any error the temporary file and the modifier are removed and an
-    older cache file is left as it was. Progress shows in the status bar and, in background
-    runs, as a printed line every tenth of the frames."""
+    the modifier added: on any error, and on a cancel, the temporary file and the modifier are
+    removed and an older cache file is left as it was. In background runs a line is printed
+    every tenth of the frames."""
     global _busy
     if frame_end < frame_start:
         raise ValueError(f"End frame ({frame_end}) comes before start frame ({frame_start})")
     absolute, stored = bridge.cache_paths(path or bridge.default_cache_path(obj, tool))
     scene = context.scene
-    wm = context.window_manager
     count = frame_end - frame_start + 1
     report_every = max(1, -(-count // 10)) if bpy.app.background else 0
     writer = bridge.point_cache_writer(absolute, bridge.vertex_count(obj), frame_start)
     mod = None
     try:
-        wm.progress_begin(0, count)
         with bridge.kept_frame(scene):  # back to the user's frame once the handlers run again
             _busy = True
             try:
                 for i, frame in enumerate(range(frame_start, frame_end + 1)):
                     bridge.set_frame(scene, frame)
                     writer.append(evaluate())
-                    wm.progress_update(i + 1)
                     if report_every and ((i + 1) % report_every == 0 or i + 1 == count):
                         print(f"LogExp: baked frame {frame} ({i + 1} of {count}, "
                               f"{100 * (i + 1) // count}%) to {absolute}", flush=True)
+                    if i + 1 < count:
+                        yield (i + 1) / count  # the handlers stay paused in between
             finally:
                 _busy = False
-                wm.progress_end()
         mod = bridge.add_mesh_cache(obj, stored, frame_start)
         writer.close()
     except BaseException:
@@ -317,7 +316,9 @@ class Runtime:
 
     A subclass names the tool (``tool = "edit"``), its settings on Object
     (``attr = "logexp_edit"``), its result shape key (``result_name``) and supplies
-    ``plan_key(obj)`` (what the plan depends on), ``build_plan(obj)``,
+    ``plan_key(obj)`` (what the plan depends on), ``build_steps(obj, fresh)`` (the plan's
+    build as ``jobs`` steps: Blender data read on the main thread, the core's bind offloaded;
+    ``build_plan(obj)`` runs it at once),
     ``inputs(obj, depsgraph=None)`` (what a frame depends on besides the plan, as the
     depsgraph evaluated it; the objects themselves without one) and
     ``evaluate(obj, plan=None, inputs=None, depsgraph=None)`` (positions; it may reuse what
@@ -377,8 +378,17 @@ class Runtime:
     def plan_key(self, obj):
         raise NotImplementedError
 
-    def build_plan(self, obj):
+    def build_steps(self, obj, fresh=False):
+        """Build the plan the object's settings describe, as steps of a job (``jobs``): reads
+        of Blender data here, the core's bind as a yielded ``jobs.Offload``; returns the plan,
+        and changes nothing of the object or of this runtime's state until its last step.
+        ``fresh``: for a Bind (again) of a bound object, built as if it were not bound.
+        Raises ValueError on bad input."""
         raise NotImplementedError
+
+    def build_plan(self, obj):
+        """The plan, built at once (``build_steps`` without a job)."""
+        return jobs.run(self.build_steps(obj))
 
     def inputs(self, obj, depsgraph=None):
         raise NotImplementedError

@@ -47,14 +47,15 @@ class LOGEXP_OT_morph_bake(_Morph, common.BakePointCache, bpy.types.Operator):
     ])
 
     def bake(self, context, obj):
-        """Bake, unbind, and keep the source and target muted: the bake replaces them."""
+        """Bake, unbind, and keep the source and target muted: the bake replaces them (job
+        steps, see ``common.Long``)."""
         s = obj.logexp_morph
         names = (s.source_key, s.target_key)
         if self.target == "POINTCACHE":
-            message = self.bake_point_cache(context, obj)
+            message = yield from self.bake_point_cache(context, obj)
         else:
             self.runtime.check_object(obj)
-            message = bake_inbetweens(obj, self.runtime.get_plan(obj))
+            message = yield from bake_inbetweens(obj, self.runtime.get_plan(obj))
         bridge.mute_keys(obj, names)
         return message
 
@@ -68,8 +69,9 @@ def slider_name(obj):
 
 def bake_inbetweens(obj, plan):
     """Shape keys at t = 0, 1/(N+1), ..., 1, each driven by a hat function of one slider;
-    unbinds. Names are checked and positions computed before anything is added; the caller
-    runs it in ``bridge.all_or_nothing`` so an error later removes what was added."""
+    unbinds. Job steps (``operators.jobs``): names are checked and positions computed, with a
+    yield after each, before anything is added; the caller runs it in
+    ``bridge.all_or_nothing`` so an error later removes what was added."""
     settings = obj.logexp_morph
     if settings.mode != "TWO_KEY":
         raise ValueError("In-between keys need the two-key mode (one slider); bake an N-way "
@@ -90,7 +92,10 @@ def bake_inbetweens(obj, plan):
         raise ValueError(f'The baked name "{longest}" is longer than Blender keeps '
                          f'({_NAME_BYTES} bytes): rename the target key '
                          f'"{settings.target_key}" {over} character(s) shorter')
-    positions = [plan.evaluate(float(t)) for t in ts]
+    positions = []
+    for i, t in enumerate(ts):
+        positions.append(plan.evaluate(float(t)))
+        yield 0.9 * (i + 1) / len(ts)
     bridge.add_slider(obj, slider, settings.factor,
                       f"Baked LogExp morph to {settings.target_key}")
     skip_source = settings.source_key == bridge.reference_key_name(obj)

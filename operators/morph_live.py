@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core import curves
 from ..core import morph as morph_core
-from . import bridge, live, plans
+from . import bridge, jobs, live, plans
 
 RESULT_KEY = "LogExp Morph"
 INTERPOLATION = {"LOGEXP": "logexp", "LINEAR_STRETCH": "linear_stretch"}
@@ -74,8 +74,9 @@ class MorphRuntime(live.Runtime):
         return (s.mode, s.source_key, s.target_key, s.interpolation, s.area_weighting,
                 s.turns, constraints, blend) + bridge.counts(obj)
 
-    def build_plan(self, obj):
-        """Prepare the morph the object's settings describe. Raises ValueError on bad input."""
+    def build_steps(self, obj, fresh=False):
+        """Prepare the morph the object's settings describe (``live.Runtime.build_steps``).
+        Raises ValueError on bad input."""
         self.check_object(obj)
         settings = obj.logexp_morph
         names = self.chosen_keys(obj)
@@ -91,15 +92,19 @@ class MorphRuntime(live.Runtime):
         if settings.mode == "BLEND":
             basis = positions(bridge.reference_key_name(obj), shown=False)
             keys = [positions(name) for name in names]
-            return morph_core.bind_blend(basis, keys, faces,
-                                         area_weighting=settings.area_weighting)
+            yield 0.1
+            return (yield jobs.Offload(lambda _progress: morph_core.bind_blend(
+                basis, keys, faces, area_weighting=settings.area_weighting), 0.1, 1.0))
         source, target = positions(names[0]), positions(names[1])
         constraints = [self._constraint(obj, item, source, target)
                        for item in settings.constraints]
-        return morph_core.bind(
-            source, target, faces, interpolation=INTERPOLATION[settings.interpolation],
-            area_weighting=settings.area_weighting, turns=settings.turns,
-            path_constraints=constraints)
+        yield 0.1
+        interpolation = INTERPOLATION[settings.interpolation]
+        area_weighting, turns = settings.area_weighting, settings.turns
+        return (yield jobs.Offload(lambda _progress: morph_core.bind(
+            source, target, faces, interpolation=interpolation,
+            area_weighting=area_weighting, turns=turns, path_constraints=constraints),
+            0.1, 1.0))
 
     @staticmethod
     def _constraint(obj, item, source, target):

@@ -174,7 +174,9 @@ class LOGEXP_PT_edit(_MeshToolPanel, bpy.types.Panel):
         if s.mode == "ARAP":
             col.prop(s, "live_iterations")
             box = layout.box()
-            box.label(text=f"While moving: {s.live_iterations} iteration(s) per update",
+            live = edit_live.runtime.live_iterations(obj)
+            box.label(text=f"While moving: {live} iteration(s) per update" if live is not None
+                      else "While moving: iterated until converged (Live Preview Quality)",
                       icon="PLAY")
             box.label(text="At rest, Bake, Apply: iterated until converged", icon="CHECKMARK")
             shown = edit_live.runtime.quality(obj)

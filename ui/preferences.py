@@ -1,9 +1,11 @@
-"""Add-on preferences: worker threads, where point caches go, the method each tool starts with."""
+"""Add-on preferences: worker threads, where point caches go, the method each tool starts with,
+the live preview quality."""
 
 import bpy
 from bpy.props import EnumProperty, IntProperty, StringProperty
 
 from ..core import threads
+from ..operators import edit_live
 
 # The add-on's package (this module is <package>.ui.preferences): Blender finds the
 # preferences of an add-on under that name.
@@ -25,6 +27,14 @@ CAGE_METHODS = [
      "rotation, scale and stretch"),
 ]
 
+LIVE_PREVIEW_QUALITIES = [
+    ("FAST", "Fast", "At most one ARAP iteration per viewport update of an edit: the quickest "
+     "feedback, rougher while a control moves"),
+    ("BALANCED", "Balanced", "Each edit's own Live Iterations per viewport update"),
+    ("FINAL", "Final", "Every viewport update of an edit iterated until converged, as Bake "
+     "and Apply do: slow on big meshes"),
+]
+
 
 def get():
     """The preferences, or None while the add-on is not enabled."""
@@ -34,6 +44,11 @@ def get():
 
 def _threads_changed(self, context):
     threads.set_count(self.threads)
+
+
+def _live_quality():
+    prefs = get()
+    return prefs.live_quality if prefs is not None else None
 
 
 class LOGEXP_AP_preferences(bpy.types.AddonPreferences):
@@ -56,12 +71,17 @@ class LOGEXP_AP_preferences(bpy.types.AddonPreferences):
     cage_method: EnumProperty(
         name="Cage Method", items=CAGE_METHODS, default="MVC",
         description="Method of a mesh whose cage settings were never changed")
+    live_quality: EnumProperty(
+        name="Live Preview Quality", items=LIVE_PREVIEW_QUALITIES, default="BALANCED",
+        description="What a viewport update of an ARAP edit solves while a control moves; "
+        "Bake, Apply, renders and a control at rest always iterate until converged")
 
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
         layout.prop(self, "threads")
         layout.prop(self, "cache_folder")
+        layout.prop(self, "live_quality")
         col = layout.column(heading="New Objects Start With")
         col.prop(self, "morph_interpolation")
         col.prop(self, "edit_order")
@@ -90,8 +110,10 @@ def register():
     prefs = get()
     if prefs is not None:
         threads.set_count(prefs.threads)
+    edit_live.read_preview_quality_from(_live_quality)
 
 
 def unregister():
     threads.set_count(None)
+    edit_live.read_preview_quality_from(None)
     bpy.utils.unregister_class(LOGEXP_AP_preferences)

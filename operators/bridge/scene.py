@@ -115,6 +115,38 @@ def progress(text):
             sys.stdout.flush()
 
 
+class ProgressDisplay:
+    """The progress of a long operator where the user sees it: with a window, the status bar
+    (``text``, the percentage and ``hint``) and the progress cursor; in background runs, a
+    printed line at every tenth when ``printed``. ``end()`` clears both."""
+
+    def __init__(self, context, text, hint="", printed=True):
+        self.wm = context.window_manager
+        self.workspace = context.workspace if context.window is not None else None
+        self.text, self.hint = text, hint
+        self.printed = printed and bpy.app.background
+        self._tenth = -1
+        if self.wm is not None:
+            self.wm.progress_begin(0, 100)
+        self.update(0.0)
+
+    def update(self, fraction):
+        percent = int(100 * min(max(fraction, 0.0), 1.0))
+        if self.workspace is not None:
+            self.workspace.status_text_set(f"LogExp Deform: {self.text} {percent}%{self.hint}")
+        if self.wm is not None:
+            self.wm.progress_update(percent)
+        if self.printed and percent // 10 > self._tenth:
+            self._tenth = percent // 10
+            print(f"LogExp Deform: {self.text} {percent}%", flush=True)
+
+    def end(self):
+        if self.wm is not None:
+            self.wm.progress_end()
+        if self.workspace is not None:
+            self.workspace.status_text_set(None)
+
+
 def is_rendering():
     """True while a render job runs (frames are then evaluated for the picture)."""
     return bool(bpy.app.is_job_running("RENDER"))

@@ -17,6 +17,8 @@ INTERNALS = {
     "cage_live": "operators.cage_live",
     "edit_live": "operators.edit_live",
     "morph_live": "operators.morph_live",
+    "jobs": "operators.jobs",
+    "preferences": "ui.preferences",
     "cli": "operators.cli",
     "panels": "ui.panels",
     "core_morph": "core.morph",
