@@ -362,10 +362,19 @@ class PoissonPlan:
         values = self._rest_fixed.copy()
         for i, slots in enumerate(self._handle_slots):
             values[slots] = self._rest_fixed[slots] @ A[i].T + b[i]
-        if warm and self._mode == "arap" and iterations and self._continues(omega, values):
-            positions = self._continue(values, omega, iterations)
-            self.handle_logs = omega
-            return positions
+        if warm and self._mode == "arap" and iterations and self._state is not None:
+            last = self._state
+            if np.array_equal(omega, last[1]) and np.array_equal(values, last[2]):
+                # The same handles again (a redraw, an undo, a cancelled bake): the same
+                # result, or at another iteration count (a changed preference) a fresh one.
+                if iterations == last[4]:
+                    self.handle_logs = omega
+                    self.iterations, self.converged = iterations, True
+                    return last[3].copy()
+            elif self._continues(omega, values):
+                positions = self._continue(values, omega, iterations)
+                self.handle_logs = omega
+                return positions
         maps = self._maps(A, omega, Y)
         rhs = np.empty((len(self.rest), 3))
         for c in range(3):
@@ -421,7 +430,8 @@ class PoissonPlan:
             x = mixer.step(x, image) if done < limit else image
         self.iterations, self.converged = done, converged
         self._rotations, self._rotation_logs = R, omega
-        self._state = (R, omega, values) if done else None
+        if iterations is not None:  # a final solve leaves the live updates' state alone
+            self._state = (R, omega, values, x, iterations) if done else None
         return x
 
     def _continues(self, omega, values):
@@ -431,7 +441,7 @@ class PoissonPlan:
         again from the log-exp solution, which carries the handles' turns."""
         if self._state is None:
             return False
-        _, last_omega, last_values = self._state
+        _, last_omega, last_values = self._state[:3]
         if last_omega.shape != omega.shape or last_values.shape != values.shape:
             return False
         turn = np.sqrt(np.square(omega - last_omega).sum(axis=1).max(initial=0.0))
@@ -449,7 +459,7 @@ class PoissonPlan:
         rotations refitted to those positions, a small turn from the last ones, so they stay
         on the branch they were on)."""
         system = self._system()
-        R, last_omega, _ = self._state
+        R, last_omega = self._state[:2]
         # The rotations in float32 (the local step is per-vertex arithmetic, half the memory
         # traffic); the sparse products and the solve stay in float64.
         R = R.astype(np.float32, copy=False)
@@ -461,7 +471,7 @@ class PoissonPlan:
             R = arap.improve_rotations(system.covariances(x, np.float32), R)
         self.iterations, self.converged = iterations, True
         self._rotations, self._rotation_logs = R, omega
-        self._state = (R, omega, values)
+        self._state = (R, omega, values, x, iterations)
         return x
 
     def rotation_vectors(self):

@@ -29,7 +29,9 @@ def quality_changes_live_updates():
     out = {"ret": ret, "msg": msg, "default": _prefs().live_quality, "rest": X, "runs": {}}
     for i, quality in enumerate(("FAST", "BALANCED", "FINAL")):
         _prefs().live_quality = quality
-        ctrl.rotation_euler = (math.radians(60 + 10 * i), 0.0, 0.0)
+        # Each quality's control turned 40 deg on, past WARM_TURN, so the live update
+        # starts afresh (as the cold core solves below do) instead of continuing the last.
+        ctrl.rotation_euler = (math.radians(60 + 40 * i), 0.0, 0.0)
         ctrl.location = (0.8 + 0.1 * i, 0.0, 4.2)
         scene.refresh()  # the depsgraph update the viewport would send
         shown = runtime.quality(obj)
