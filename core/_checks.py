@@ -105,3 +105,20 @@ def inv(A):
     with np.errstate(divide="ignore", invalid="ignore"):
         return rows / det_[..., None, None]
 
+
+
+# Items per block in ``by_blocks``: large enough that numpy's per-call cost vanishes, small
+# enough that a function's temporaries stay a few MB (the 1M-vertex tube has 2M faces).
+BLOCK = 1 << 17
+
+
+def by_blocks(fn, x, trailing):
+    """``fn(x)`` for a function that treats the items along the first axis of ``x``
+    independently, evaluated over blocks of ``BLOCK`` items into one float64 array
+    ``(len(x),) + trailing``: the same values, with the temporaries of one block at a time."""
+    if len(x) <= BLOCK:
+        return fn(x)
+    out = np.empty((len(x),) + tuple(trailing))
+    for lo in range(0, len(x), BLOCK):
+        out[lo:lo + BLOCK] = fn(x[lo:lo + BLOCK])
+    return out

@@ -55,19 +55,36 @@ class GradientField:
         h0 = scale * np.cross(unit, p2 - p1)
         h1 = scale * np.cross(unit, p0 - p2)
         self.corner_gradients = np.stack([h0.T, h1.T])  # (2, 3, m) per-component layout
-        self._scatter = self.corner_scatter(0, m)
+        self._scatter = None  # built by the first divergence: a morph's kernel has its own
         # G^T M G assembled face by face: entry (a, b) of face f is w_f grad(phi_a).grad(phi_b)
         # = h_fa . h_fb / w_f (the cotangent stiffness when w_f is the area), summed over
-        # faces; no gradient matrix or sparse product.
-        h = np.stack([h0, h1, -(h0 + h1)])  # (3 corners, m, 3)
-        stiffness = np.einsum("amd,bmd->abm", h, h) / np.where(face_weights > 0,
-                                                               face_weights, 1.0)
-        rows = np.broadcast_to(self.faces.T[:, None, :], (3, 3, m))
-        cols = np.broadcast_to(self.faces.T[None, :, :], (3, 3, m))
-        self.laplacian = sp.csc_matrix(
-            (stiffness.reshape(-1), (rows.reshape(-1), cols.reshape(-1))),
-            shape=(self.n, self.n))
-        self.laplacian = _drop_negligible(self.laplacian)
+        # faces; no gradient matrix or sparse product. The three edges of each face are listed
+        # once each way (the two halves add alike, so the matrix is exactly symmetric) and the
+        # diagonal is summed per vertex beforehand: 6m + n entries instead of 9m.
+        inverse = 1.0 / np.where(face_weights > 0, face_weights, 1.0)
+        corners = (h0, h1, -(h0 + h1))
+        pairs = ((0, 1), (1, 2), (2, 0))
+        index = np.int32 if self.n < 2**31 - 1 else np.int64
+        faces = self.faces.astype(index)
+        edge = np.concatenate([np.einsum("md,md->m", corners[a], corners[b]) * inverse
+                               for a, b in pairs])
+        rows = np.concatenate([faces[:, a] for a, _ in pairs] + [faces[:, b] for _, b in pairs])
+        cols = np.concatenate([faces[:, b] for _, b in pairs] + [faces[:, a] for a, _ in pairs])
+        diagonal = np.zeros(self.n)
+        for k, hk in enumerate(corners):
+            diagonal += np.bincount(self.faces[:, k], weights=np.einsum("md,md->m", hk, hk)
+                                    * inverse, minlength=self.n)
+        del corners, faces
+        used = np.bincount(self.faces.reshape(-1), minlength=self.n) > 0
+        on = np.flatnonzero(used).astype(index)
+        L = sp.csr_matrix((np.concatenate([edge, edge, diagonal[on]]),
+                           (np.concatenate([rows, on]), np.concatenate([cols, on]))),
+                          shape=(self.n, self.n))
+        del edge, rows, cols
+        L.sum_duplicates()
+        # Symmetric: its CSR arrays are its CSC arrays.
+        self.laplacian = _drop_negligible(sp.csc_matrix((L.data, L.indices, L.indptr),
+                                                        shape=L.shape))
 
     def corner_scatter(self, lo, hi, dtype=np.float64):
         """The sparse sum ``(n, 2k)`` that turns the products of faces ``lo:hi`` (k of them),
@@ -104,6 +121,8 @@ class GradientField:
     def divergence_of_products(self, Ah):
         """``G^T M T`` from the products ``A_f h_fk`` for corners k = 0, 1, (2, 3, m')."""
         m = len(self.faces)
+        if self._scatter is None:
+            self._scatter = self.corner_scatter(0, m)
         return self._scatter @ np.ascontiguousarray(np.transpose(Ah, (0, 2, 1))).reshape(2 * m, 3)
 
 
@@ -116,9 +135,13 @@ _NEGLIGIBLE = 1e-13
 
 
 def _drop_negligible(L):
-    """``L`` (CSC) without off-diagonal entries that are zero up to rounding."""
-    L = L.tocoo()
+    """``L`` (CSC, sorted indices) without off-diagonal entries that are zero up to rounding."""
+    counts = np.diff(L.indptr)
+    column = np.repeat(np.arange(L.shape[1], dtype=L.indices.dtype), counts)
     d = np.sqrt(np.abs(L.diagonal()))
-    keep = (L.row == L.col) | (np.abs(L.data) > _NEGLIGIBLE * d[L.row] * d[L.col])
-    return sp.csc_matrix((L.data[keep], (L.row[keep], L.col[keep])), shape=L.shape)
-
+    keep = (L.indices == column) | (np.abs(L.data) > _NEGLIGIBLE * d[L.indices] * d[column])
+    if keep.all():
+        return L
+    indptr = np.zeros_like(L.indptr)
+    np.cumsum(np.bincount(column[keep], minlength=L.shape[1]), out=indptr[1:])
+    return sp.csc_matrix((L.data[keep], L.indices[keep], indptr), shape=L.shape)

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _checks, facegraph, kernels, mesh, polar, so3, sym
+from . import _checks, facegraph, kernels, mesh, polar, quaternion, so3, sym
 from .gradient_field import GradientField
 from .solve import DirichletSolver
 from .threads import count as thread_count, pool as thread_pool
@@ -66,13 +66,23 @@ class PathConstraint:
 
 # ----------------------------------------------------------------- rotation consistency
 
+# Pairs per block in ``_rotation_jumps``: the 1M-vertex tube has 3M adjacent pairs, whose
+# gathered matrices would take 650 MB at once.
+_PAIR_BLOCK = 1 << 17
+
+
 def _rotation_jumps(R, adjacency):
     """The angle of ``R_i^T R_j`` for each adjacent pair, from
-    ``|R_i - R_j|_F = 2 sqrt(2) sin(angle / 2)``: exact, and no matrix product or log per pair."""
-    i, j = adjacency[:, 0], adjacency[:, 1]
-    diff = R[i] - R[j]
-    gap = np.sqrt(np.einsum("pab,pab->p", diff, diff)) / (2.0 * np.sqrt(2.0))
-    return 2.0 * np.arcsin(np.minimum(gap, 1.0))
+    ``|R_i - R_j|_F = 2 sqrt(2) sin(angle / 2)``: exact, and no matrix product or log per pair.
+    Blocks of pairs at a time, so the gathered matrices stay small."""
+    gap = np.empty(len(adjacency))
+    for lo in range(0, len(adjacency), _PAIR_BLOCK):
+        block = adjacency[lo:lo + _PAIR_BLOCK]
+        diff = R[block[:, 0]] - R[block[:, 1]]
+        gap[lo:lo + _PAIR_BLOCK] = np.einsum("pab,pab->p", diff, diff)
+    np.sqrt(gap, out=gap)
+    gap /= 2.0 * np.sqrt(2.0)
+    return 2.0 * np.arcsin(np.minimum(gap, 1.0, out=gap), out=gap)
 
 
 def _dominant_axes(labels, count, weights, axis):
@@ -187,7 +197,9 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
     axes = dominant[labels]
     q = quaternion.from_matrix(R)
     phi = 2.0 * np.arctan2(np.sum(q[:, 1:] * axes, axis=1), q[:, 0])
-    psi = so3.log_trusted(np.swapaxes(so3.exp(phi[:, None] * axes), -1, -2) @ R)
+    del q
+    psi = _checks.by_blocks(lambda f: so3.log_trusted(
+        np.swapaxes(so3.exp(phi[f, None] * axes[f]), -1, -2) @ R[f]), np.arange(m), (3,))
     # Vector lifting (both vector fields as an axis and an angle that gains whole turns).
     psi_angle, psi_axis = _angle_axis(psi)
     angle, lifted_axes = theta.copy(), unit.copy()
@@ -218,7 +230,8 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
                                                                             adjacency),
                            minlength=count)
 
-    twist_tear = tearing(so3.exp(0.5 * phi[:, None] * axes) @ so3.exp(0.5 * psi))
+    twist_tear = tearing(_checks.by_blocks(lambda f: so3.exp(0.5 * phi[f, None] * axes[f])
+                                           @ so3.exp(0.5 * psi[f]), np.arange(m), (3, 3)))
     vector_tear = tearing(so3.exp(0.5 * lifted))
     extra = np.broadcast_to(np.asarray(turns, dtype=np.int64), (count,)) != 0
     vector = (vector_tear < twist_tear * (1.0 - 1e-9)) & ~extra
@@ -250,6 +263,7 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
     if before_svd is not None:
         before_svd()  # e.g. start a factorisation that can run beside the SVD
     R, sigma, Q = polar.decompose_spectral(A)
+    del A
     reliable = ((mesh.face_quality(source, faces) >= _SLIVER_QUALITY)
                 & (mesh.face_quality(target, faces) >= _SLIVER_QUALITY)
                 & (sigma[:, -1] * _SLIVER_CONDITION > sigma[:, 0]))
@@ -694,11 +708,14 @@ class MorphPlan:
             source, target, kept, rotation_consistency, turns,
             before_svd=self._rebuild.solver.factor_in_background)
         self.turn_angles, self.turn_axes, self.remainders = phi, axes, psi
-        # The per-face rotation vectors, for inspection: exact where the remainder is zero.
-        self.omega = phi[:, None] * axes + psi
-        self._stretch = (mu, Q)  # log-stretch eigenvalues and eigenvectors, for face_maps
         self._kernel = _FrameKernel(self._rebuild.field, phi, axes, psi, mu, Q,
                                     interpolation)
+        # Log-stretch eigenvalues and eigenvectors, for face_maps: the eigenvectors as unit
+        # quaternions of their proper rotation (4 numbers a face instead of 9; an eigenvector's
+        # sign is free).
+        Q *= np.where(_checks.det(Q) < 0, -1.0, 1.0)[:, None, None]
+        self._stretch = (mu, quaternion.from_matrix(Q))
+        del Q
         self._c0 = self._rebuild.barycenters(source)
         self._c1 = self._rebuild.barycenters(target)
         self._rebuild.solver.wait()
@@ -722,6 +739,12 @@ class MorphPlan:
                 "kept; Show Distortion shows where)")
 
     @property
+    def omega(self):
+        """The per-face rotation vectors (m', 3), for inspection: exact where the remainder
+        is zero."""
+        return self.turn_angles[:, None] * self.turn_axes + self.remainders
+
+    @property
     def components(self):
         """Number of connected components that move as shapes (loose vertices excluded)."""
         return self._rebuild.components
@@ -736,7 +759,8 @@ class MorphPlan:
         definition (for inspection; ``evaluate`` uses the faster per-frame products)."""
         R = so3.exp(t * self.turn_angles[:, None] * self.turn_axes) @ so3.exp(
             t * self.remainders)
-        mu, Q = self._stretch
+        mu, q = self._stretch
+        Q = quaternion.as_matrix(q)
         QT = np.swapaxes(Q, -1, -2)
         if self.interpolation == "linear_stretch":
             return R @ ((1.0 - t) * np.eye(3) + t * ((Q * np.exp(mu)[:, None, :]) @ QT))

@@ -38,9 +38,7 @@ def decompose_spectral(A):
     # For det A < 0, U Vt is a reflection: flip the column of U belonging to the smallest
     # singular value, and that singular value with it, so R is proper and A = R S still holds.
     flip = _checks.det(U) * _checks.det(Vt) < 0
-    U = U.copy()
-    sigma = sigma.copy()
-    U[flip, :, -1] *= -1.0
+    U[flip, :, -1] *= -1.0  # the SVD's own arrays: no copies needed
     sigma[flip, -1] *= -1.0
     return U @ Vt, sigma, np.swapaxes(Vt, -1, -2)
 

@@ -48,6 +48,12 @@ def from_matrix(R):
     diagonal entry), the well-conditioned choice (Shepperd's method).
     """
     R = _checks.batch(R, (3, 3), "R")
+    if R.ndim == 3:  # the candidates take 16 numbers a rotation: a block at a time
+        return _checks.by_blocks(_from_matrix, R, (4,))
+    return _from_matrix(R)
+
+
+def _from_matrix(R):
     r00, r11, r22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
     tr = r00 + r11 + r22
     pivots = np.stack([tr, r00, r11, r22], -1)

@@ -39,6 +39,12 @@ def exp(omega):
     both quotients exact to rounding as theta -> 0 (``kernels.rodrigues``).
     """
     w = _checks.batch(omega, (3,), "omega")
+    if w.ndim == 2:  # a dozen temporaries a rotation: a block at a time
+        return _checks.by_blocks(_exp, w, (3, 3))
+    return _exp(w)
+
+
+def _exp(w):
     R = kernels.rodrigues(w[..., 0], w[..., 1], w[..., 2])
     return np.moveaxis(R, (0, 1), (-2, -1))
 
@@ -75,6 +81,12 @@ def log(R, reference=None):
 def log_trusted(R, reference=None):
     """``log`` without the rotation check, for float64 arrays already known to be rotations
     (polar factors and their products inside the core): the check is a third of the cost."""
+    if reference is None and R.ndim == 3:  # several (3, 3) temporaries a rotation
+        return _checks.by_blocks(_log_trusted, R, (3,))
+    return _log_trusted(R, reference)
+
+
+def _log_trusted(R, reference=None):
     skew = vee(R)  # sin(theta) * u
     s = np.linalg.norm(skew, axis=-1)
     c = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)

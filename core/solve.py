@@ -11,6 +11,10 @@ extension bundles it where PyPI has a wheel), SuperLU otherwise (linux-arm64, wi
 same results, slower frames); ``backend`` tells which, and Bind reports it.
 """
 
+import hashlib
+import threading
+import weakref
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -62,10 +66,18 @@ class DirichletSolver:
         # symmetric positive definite, and a solve needs no gather or scatter of the free
         # rows (which cost about a third of a 100k-vertex solve). The coupling to the fixed
         # values moves to the right-hand side.
-        keep = sp.diags(is_free.astype(np.float64))
-        self._K = (keep @ L @ keep + sp.diags((~is_free).astype(np.float64))).tocsc()
+        # Built by masking L's entries rather than by products with diagonal matrices: one
+        # copy of L instead of three (the 1M-vertex tube's has 7M entries).
+        K = L.copy()
+        column = np.repeat(np.arange(n, dtype=K.indices.dtype), np.diff(K.indptr))
+        K.data[~(is_free[K.indices] & is_free[column])] = 0.0
+        del column
+        K.eliminate_zeros()
+        self._K = (K + sp.diags((~is_free).astype(np.float64), format="csc")).tocsc()
+        del K
         # Only the free neighbours of fixed vertices couple to them: keep just those rows.
-        coupling = (keep @ L[:, fixed]).tocsr()
+        coupling = sp.csr_matrix(L[:, fixed])
+        coupling = (sp.diags(is_free.astype(np.float64)) @ coupling).tocsr()
         self._coupled = np.flatnonzero(np.diff(coupling.indptr))
         self._coupling = coupling[self._coupled]
         if backend not in BACKENDS:
@@ -96,9 +108,20 @@ class DirichletSolver:
             self._factor = pending.result()
         elif self._factor is None and self.free.size:
             self._factor = self._make_factor()
+        self._K = None  # the factor holds what solves need
 
     def _make_factor(self):
-        return _Cholesky(self._K) if self.backend == "cholesky" else _SuperLU(self._K)
+        """The factor of ``_K``: the one another live solver already made of the same matrix
+        (a rebind of the same rest mesh with other keys or settings, a blend beside a morph),
+        else a new one."""
+        key = _digest(self._K, self.backend)
+        with _FACTORS_LOCK:
+            factor = _FACTORS.get(key)
+        if factor is None:
+            factor = _Cholesky(self._K) if self.backend == "cholesky" else _SuperLU(self._K)
+            with _FACTORS_LOCK:
+                _FACTORS[key] = factor
+        return factor
 
     def solve(self, rhs, fixed_values, overwrite_rhs=False):
         """Solution ``x (n, d)`` for right-hand side ``rhs (n, d)`` and ``fixed_values (k, d)``.
@@ -128,6 +151,20 @@ class DirichletSolver:
 
 BACKENDS = ("auto", "cholesky", "superlu")
 
+# Factors in use, by the digest of their matrix: a solver of the same matrix shares one while
+# any solver holds it (factoring the 1M-vertex tube's Laplacian is most of its bind).
+_FACTORS = weakref.WeakValueDictionary()
+_FACTORS_LOCK = threading.Lock()
+
+
+def _digest(K, backend):
+    """A digest of a CSC matrix's exact entries and the backend that factors it."""
+    h = hashlib.blake2b(digest_size=20)
+    h.update(f"{backend} {K.shape} {K.indptr.dtype} {K.indices.dtype} {K.data.dtype}".encode())
+    for a in (K.indptr, K.indices, K.data):
+        h.update(memoryview(np.ascontiguousarray(a)).cast("B"))
+    return h.digest()
+
 
 def _cholespy():
     try:
@@ -145,7 +182,10 @@ class _Cholesky:
         if cholespy is None:
             raise ValueError("backend 'cholesky' needs the cholespy package, which is not "
                              "installed here: use backend 'auto' or 'superlu'")
-        coo = sp.coo_matrix(A)
+        # CHOLMOD reads the lower triangle of a symmetric matrix only: half the entries to
+        # copy in.
+        coo = sp.tril(A, format="coo")
+        self._lock = threading.Lock()
         try:
             self._solver = cholespy.CholeskySolverD(
                 A.shape[0], coo.row.astype(np.int32), coo.col.astype(np.int32),
@@ -157,7 +197,8 @@ class _Cholesky:
     def solve(self, b):
         b = np.ascontiguousarray(b, dtype=np.float64)
         x = np.empty_like(b)
-        self._solver.solve(b, x)
+        with self._lock:  # the solver reuses a work array: one solve at a time
+            self._solver.solve(b, x)
         return x
 
 
