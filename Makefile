@@ -8,6 +8,9 @@
 #                    by Blender's own tool
 #   make demo        python -m scripts.demo (writes into out/demo)
 #   make bench       python -m scripts.bench (writes .bench/results.json and run.json)
+#   make bench-scale python -m scripts.bench --only scale: the 1M morph, 200k cage and 300k
+#                    edit beside Blender's own tools (long); LOGEXP_BENCH_BASELINE=<tree> adds
+#                    the morph figures of an older checkout, measured in the same run
 #   make validate    python -m scripts.validate $(DATA): the morph on every pose pair of the
 #                    real meshes in DATA (default ../shared/data), beside the linear blend
 #   make clean       build output and caches; `make distclean` also drops venvs and wheels
@@ -29,7 +32,7 @@ VENV_LTS := .venv-lts
 REQ := requirements/current.txt
 REQ_LTS := requirements/lts.txt
 
-.PHONY: help venv venv-lts extension extension-lts test test-lts test-fallbacks demo bench validate clean distclean
+.PHONY: help venv venv-lts extension extension-lts test test-lts test-fallbacks demo bench bench-scale validate clean distclean
 
 help:
 	@sed -n 's/^#   //p' Makefile
@@ -90,6 +93,9 @@ demo: extension
 
 bench: extension
 	$(VENV)/bin/python -m scripts.bench
+
+bench-scale: extension
+	$(VENV)/bin/python -m scripts.bench --only scale
 
 # Reads the folder it is given; writes out/validate/report.json and worst.png.
 validate: $(VENV)/.stamp

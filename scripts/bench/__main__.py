@@ -1,7 +1,8 @@
 """`make bench`: ``python -m scripts.bench [--only NAME] [--timeout SECONDS]``.
 
 Runs the modules morph (required), poisson, edit_blender, cage, cage_blender,
-pointcache_blender and handlers_blender one after the other, each in a fresh interpreter, so
+pointcache_blender and handlers_blender one after the other (``scale``, the production-scale
+table, only when named: `make bench-scale`), each in a fresh interpreter, so
 that one's imports,
 threads and heap do not colour another's timings or memory (the machine has two shared
 cores). A module that does not import, raises, returns something else than a mapping of
@@ -39,6 +40,8 @@ MODULES = ("bench_morph", "bench_poisson", "bench_edit_blender", "bench_cage",
            "bench_cage_blender", "bench_pointcache_blender",
            "bench_handlers_blender")  # labels in run.json; module
 # scripts.bench.<name without "bench_">
+# Run only when named (``--only scale``: `make bench-scale`), as they take long.
+ON_REQUEST = ("bench_scale",)
 REQUIRED = MODULES[0]
 DEFAULT_TIMEOUT = 1800.0  # seconds per module
 OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS",
@@ -63,6 +66,15 @@ GOALS = {
                                         ("<", "pointcache_inmemory_peak_mb_90k_400")],
     # Issue 13: nothing bound costs nothing, whatever the file's size.
     "handlers_frame_change_extra_ms_20k_unbound": [("<=", 1.0)],
+    # Issue 15, production scale (bench_scale).
+    "morph_bind_s_1m": [("<=", 10.0)],
+    "morph_bind_peak_mb_1m": [("<=", 1500.0)],
+    "morph_frame_ms_1m": [("<=", 100.0)],
+    "pointcache_bake_peak_mb_1m_20": [("<=", 2048.0)],
+    "cage_bind_s_200k": [("<=", 5.0), ("<", "meshdeform_bind_s_200k")],
+    "cage_frame_ms_200k": [("<=", 15.0)],
+    "cage_logexp_frame_ms_200k": [("<=", 30.0)],
+    "edit_update_ms_300k": [("<=", 33.0)],
 }
 BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
@@ -79,6 +91,20 @@ BASELINES = {
     "pointcache_bake_peak_mb_90k_400": ["pointcache_inmemory_peak_mb_90k_400"],
     "handlers_frame_change_ms_20k_unbound": ["blender_frame_change_ms_20k"],
     "handlers_depsgraph_update_ms_20k_unbound": ["blender_depsgraph_update_ms_20k"],
+    "morph_bind_s_1m": ["morph_bind_s_1m_baseline"],
+    "morph_bind_cpu_s_1m": ["morph_bind_cpu_s_1m_baseline"],
+    "morph_bind_peak_mb_1m": ["morph_bind_peak_mb_1m_baseline"],
+    "morph_bind_retained_mb_1m": ["morph_bind_retained_mb_1m_baseline"],
+    "morph_frame_ms_1m": ["linear_blender_frame_ms_1m", "morph_frame_ms_1m_baseline"],
+    "pointcache_bake_peak_mb_1m_20": ["pointcache_bake_peak_mb_1m_20_baseline"],
+    "cage_bind_s_200k": ["meshdeform_bind_s_200k"],
+    "cage_green_bind_s_200k": ["meshdeform_bind_s_200k"],
+    "cage_logexp_bind_s_200k": ["meshdeform_bind_s_200k"],
+    "cage_frame_ms_200k": ["meshdeform_frame_ms_200k"],
+    "cage_green_frame_ms_200k": ["meshdeform_frame_ms_200k"],
+    "cage_logexp_frame_ms_200k": ["meshdeform_frame_ms_200k"],
+    "edit_update_ms_300k": ["laplacian_deform_ms_300k"],
+    "edit_blender_update_ms_300k": ["laplacian_deform_ms_300k", "edit_update_ms_300k"],
 }
 OPERATORS = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b,
              ">=": lambda a, b: a >= b, ">": lambda a, b: a > b}
@@ -293,7 +319,12 @@ def main(argv=None):
     started = time.perf_counter()
     wanted = {n if n.startswith("bench_") else "bench_" + n for n in args.only}
     info = machine_info()
-    answers = [run_module(m, args.timeout) for m in MODULES if not wanted or m in wanted]
+    unknown = wanted - set(MODULES + ON_REQUEST)
+    if unknown:
+        parser.error(f"no bench module {', '.join(sorted(unknown))}; choose from "
+                     f"{', '.join(m[len('bench_'):] for m in MODULES + ON_REQUEST)}")
+    answers = [run_module(m, args.timeout) for m in MODULES + ON_REQUEST
+               if m in wanted or (not wanted and m in MODULES)]
     results, order, clashes = {}, [], []
     for answer in answers:
         for key, value in answer.get("results", {}).items() if answer["status"] == "ok" else ():

@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from ..common import process as P
-from ..common.meshes import cage_pose, grid_quads
+from ..common.meshes import cage_pose, grid_quads, wavy_ellipsoid
 from .cage import scene
 
 FRAMES, WARMUP = 7, 2
@@ -30,12 +30,16 @@ MESHDEFORM_BIND_LIMIT = 600.0
 SETUP_TIMEOUT, PART_TIMEOUT = 300.0, 900.0  # scene, frames and checks; a part
 
 
-def _objects(name):
+def _objects(name, rings=317, segments=316):
+    """The cage and the mesh inside (``rings`` x ``segments`` vertices: ``bench.scale`` asks
+    for a larger one)."""
     from ..common import blender as B
 
     V, F, X = scene()
+    if (rings, segments) != (317, 316):
+        X = wavy_ellipsoid(rings, segments)
     t0 = time.perf_counter()
-    obj = B.mesh_object(name, X, grid_quads(317, 316), smooth=None)
+    obj = B.mesh_object(name, X, grid_quads(rings, segments), smooth=None)
     cage = B.mesh_object("Cage", V, F, smooth=None)
     return V, F, X, obj, cage, time.perf_counter() - t0
 
@@ -68,13 +72,13 @@ def _frames(obj, cage, V, buf):
     return times[WARMUP:], poses[-1].reshape(-1, 3).astype(np.float64)
 
 
-def meshdeform_part(folder):
+def meshdeform_part(folder, rings=317, segments=316):
     import bpy
 
     from ..common import blender as B
 
     bpy.ops.wm.read_homefile(use_empty=True)
-    V, F, X, obj, cage, build_s = _objects("Ellipsoid (Mesh Deform)")
+    V, F, X, obj, cage, build_s = _objects("Ellipsoid (Mesh Deform)", rings, segments)
     notes = {"vertices": len(X), "quads": len(obj.data.polygons), "cage_vertices": len(V),
              "cage_triangles": len(F), "bpy": bpy.app.version_string, "mesh_build_s": build_s}
     md = obj.modifiers.new("MeshDeform", "MESH_DEFORM")

@@ -24,7 +24,9 @@ EVALUATIONS, WARMUP, BEND_DEG = 7, 2, 90.0
 PART_TIMEOUT = 1200
 
 
-def blender_part(folder):
+def blender_part(folder, cells=54, evaluations=EVALUATIONS):
+    """Both deformers on the bar of ``cells`` edges per width (``bench.scale``: a larger bar,
+    fewer evaluations)."""
     import importlib
 
     import bpy
@@ -37,7 +39,7 @@ def blender_part(folder):
     poisson = importlib.import_module(B.PACKAGE + ".core.poisson")
     mesh = importlib.import_module(B.PACKAGE + ".core.mesh")
     t0 = time.perf_counter()
-    V, F, length, anchor, handle = bar_groups()
+    V, F, length, anchor, handle = bar_groups(cells)
     groups = {"Anchor": anchor, "Handle": handle, "Anchor+Handle": np.union1d(anchor, handle)}
     lap_obj, edit_obj = (B.mesh_object(f"Bar ({name})", V, F, groups=groups, smooth=None)
                          for name in ("Laplacian Deform", "LogExp Edit"))
@@ -54,7 +56,7 @@ def blender_part(folder):
         empties[key].location = (length, 0.0, 0.0)
     bpy.context.view_layer.update()
     buf = np.empty(3 * len(V), dtype=np.float32)
-    angles = np.linspace(10.0, 80.0, WARMUP + EVALUATIONS)
+    angles = np.linspace(10.0, 80.0, WARMUP + evaluations)
 
     def evaluation(empty, obj, degrees):
         """The Empty where the bend carries its rest matrix, update, read ``obj`` into buf."""

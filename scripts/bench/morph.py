@@ -147,7 +147,9 @@ def tracemalloc_part(folder):
     return {"peak_mb": (peak - start) / 2**20, "retained_mb": (current - start) / 2**20}
 
 
-def blender_part(folder):
+def blender_part(folder, ring=256, rows=391, live=True):
+    """Blender's linear shape-key frame, then (``live``) the live morph, on the tube of
+    ``ring`` x ``rows`` vertices (``bench.scale`` asks for the 1M one, linear only)."""
     import importlib
 
     import bpy
@@ -156,7 +158,7 @@ def blender_part(folder):
 
     bpy.ops.wm.read_homefile(use_empty=True)
     B.import_extension()
-    source, target, faces = tube_pair()
+    source, target, faces = tube_pair(ring=ring, rows=rows)
     scale = float(np.linalg.norm(np.ptp(source, axis=0)))
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, 100
@@ -188,6 +190,9 @@ def blender_part(folder):
     notes["linear_readback_error_rel"] = float(np.abs(buf.reshape(-1, 3) - linear).max()) / scale
     out["linear_blender_frame_ms_100k"] = P.stats(total)
     out["linear_blender_readback_ms_100k"] = P.stats(readback)
+    notes["bpy"] = bpy.app.version_string
+    if not live:
+        return {"stats": out, "notes": notes}
 
     obj.data.shape_keys.animation_data_clear()  # the live morph on the same object
     key.value = 0.0

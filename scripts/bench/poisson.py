@@ -21,9 +21,9 @@ from ..common.meshes import bend_map, box_bar
 REPEATS = 7
 
 
-def bar_groups():
-    """The bar, its length and the anchor and handle vertices."""
-    V, F = box_bar()
+def bar_groups(cells=54):
+    """The bar (``cells`` edges per width), its length and the anchor and handle vertices."""
+    V, F = box_bar(cells=cells)
     length = float(V[:, 0].max())
     return (V, F, length, np.flatnonzero(V[:, 0] <= 0.02 * length + 1e-9),
             np.flatnonzero(V[:, 0] >= 0.98 * length - 1e-9))
