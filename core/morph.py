@@ -362,6 +362,7 @@ class _Rebuild:
         fixed = np.concatenate([self.anchors, hard_idx, self.loose])
         soft_idx = np.concatenate([s[0] for s in soft]) if soft else None
         self.solver = DirichletSolver(L, fixed, grounded=soft_idx, factor=False)
+        self.field.laplacian = None  # the solver has its own matrix (7M entries at 1M vertices)
         self._fixed_layout = (len(self.anchors), len(hard_idx))
 
     def barycenters(self, X):
@@ -710,6 +711,7 @@ class MorphPlan:
         self.turn_angles, self.turn_axes, self.remainders = phi, axes, psi
         self._kernel = _FrameKernel(self._rebuild.field, phi, axes, psi, mu, Q,
                                     interpolation)
+        self._rebuild.field.corner_gradients = None  # the kernel has its own copies
         # Log-stretch eigenvalues and eigenvectors, for face_maps: the eigenvectors as unit
         # quaternions of their proper rotation (4 numbers a face instead of 9; an eigenvector's
         # sign is free).

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from core import morph, solve
+from core.gradient_field import GradientField
 from morph_meshes import bend, grid
 from sampling import importable
 
@@ -47,7 +48,7 @@ def test_a_shared_factor_solves_as_a_fresh_one():
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_the_factor_is_let_go_with_its_last_solver(backend):
     V, T, F = _pair()
-    L = morph.bind(V, T, F)._rebuild.field.laplacian
+    L = GradientField(V, F).laplacian
     count = len(solve._FACTORS)
     s = solve.DirichletSolver(L, [0], backend=backend)
     assert len(solve._FACTORS) == count + 1
