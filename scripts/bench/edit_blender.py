@@ -27,7 +27,9 @@ DRAG_FROM = 45.0  # the ARAP drag's first bend, degrees
 PART_TIMEOUT = 1200
 
 
-def blender_part(folder):
+def blender_part(folder, cells=54, evaluations=EVALUATIONS):
+    """Both deformers on the bar of ``cells`` edges per width (``bench.scale``: a larger bar,
+    fewer evaluations)."""
     import importlib
 
     import bpy
@@ -41,7 +43,7 @@ def blender_part(folder):
     edit_live = importlib.import_module(B.PACKAGE + ".operators.edit_live")
     mesh = importlib.import_module(B.PACKAGE + ".core.mesh")
     t0 = time.perf_counter()
-    V, F, length, anchor, handle = bar_groups()
+    V, F, length, anchor, handle = bar_groups(cells)
     groups = {"Anchor": anchor, "Handle": handle, "Anchor+Handle": np.union1d(anchor, handle)}
     lap_obj, edit_obj = (B.mesh_object(f"Bar ({name})", V, F, groups=groups, smooth=None)
                          for name in ("Laplacian Deform", "LogExp Edit"))
@@ -58,7 +60,7 @@ def blender_part(folder):
         empties[key].location = (length, 0.0, 0.0)
     bpy.context.view_layer.update()
     buf = np.empty(3 * len(V), dtype=np.float32)
-    angles = np.linspace(10.0, 80.0, WARMUP + EVALUATIONS)
+    angles = np.linspace(10.0, 80.0, WARMUP + evaluations)
 
     def evaluation(empty, obj, degrees):
         """The Empty where the bend carries its rest matrix, update, read ``obj`` into buf."""
