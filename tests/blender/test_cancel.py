@@ -39,7 +39,7 @@ CASES = [
 
 @pytest.mark.parametrize("name,min_cancelled", CASES, ids=[c[0] for c in CASES])
 def test_cancel_at_every_step_changes_nothing(blender, tmp_path, name, min_cancelled):
-    out = blender.run(f"cancel.{name}", path=str(tmp_path / "shot.blend"))
+    out = blender.run("cancel.case", name=name, path=str(tmp_path / "shot.blend"))
     _check_runs(out, min_cancelled)
 
 

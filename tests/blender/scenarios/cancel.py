@@ -213,6 +213,14 @@ def edit_bake(path):
     return cancel_every_step(edit_setup(bound=True), bpy.ops.logexp.edit_bake, path)
 
 
+def case(name, path):
+    """One of the cases above by name (test_cancel_at_every_step_changes_nothing)."""
+    cases = {f.__name__: f for f in (morph_bind, morph_rebind, cage_bind, edit_bind,
+                                     morph_bake_inbetweens, morph_bake_point_cache, cage_bake,
+                                     edit_bake)}
+    return cases[name](path)
+
+
 def cancel_running_is_esc(path):
     """``jobs.cancel_running()`` (the public request, what Esc does) stops the running
     bind; with no job running it says so."""
