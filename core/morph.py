@@ -253,6 +253,20 @@ _SLIVER_QUALITY = 0.05
 _SLIVER_CONDITION = 50.0
 
 
+def _twists(R, faces, rest, rotation_consistency, turns, reliable):
+    """``consistent_twists`` of face rotations R over the faces of ``rest``; without rotation
+    consistency the principal rotation vector is the turn (``psi = 0``): the variant shown to
+    fold. Returns ``phi, psi, axes, labels``."""
+    if rotation_consistency:
+        return consistent_twists(R, mesh.face_adjacency(faces), mesh.face_areas(rest, faces),
+                                 turns, reliable)
+    omega = so3.log_trusted(R)
+    phi = np.linalg.norm(omega, axis=-1)
+    axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
+                    [0.0, 0.0, 1.0])
+    return phi, np.zeros_like(omega), axes, np.zeros(len(faces), dtype=np.int64)
+
+
 def face_twist_parameters(source, target, faces, rotation_consistency=True, turns=0,
                           before_svd=None):
     """Per-face turn, remainder and stretch of the maps source -> target (two-key morph).
@@ -270,16 +284,7 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
     reliable = ((mesh.face_quality(source, faces) >= _SLIVER_QUALITY)
                 & (mesh.face_quality(target, faces) >= _SLIVER_QUALITY)
                 & (sigma[:, -1] * _SLIVER_CONDITION > sigma[:, 0]))
-    if rotation_consistency:
-        phi, psi, axes, labels = consistent_twists(
-            R, mesh.face_adjacency(faces), mesh.face_areas(source, faces), turns, reliable)
-    else:
-        omega = so3.log_trusted(R)
-        phi = np.linalg.norm(omega, axis=-1)
-        axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
-                        [0.0, 0.0, 1.0])
-        psi = np.zeros_like(omega)
-        labels = np.zeros(len(faces), dtype=np.int64)
+    phi, psi, axes, labels = _twists(R, faces, source, rotation_consistency, turns, reliable)
     # A direction collapsed in the target has sigma 0 (or -1e-17 from rounding).
     return phi, psi, axes, (np.log(np.maximum(sigma, 1e-300)), Q), labels, ~reliable
 
@@ -924,15 +929,7 @@ def _correction_parameters(basis, parent, key, faces, rotation_consistency, turn
                 & (mesh.face_quality(key, faces) >= _SLIVER_QUALITY)
                 & (sigma_p[:, -1] * _SLIVER_CONDITION > sigma_p[:, 0])
                 & (sigma_k[:, -1] * _SLIVER_CONDITION > sigma_k[:, 0]))
-    if rotation_consistency:
-        phi, psi, axes, _ = consistent_twists(R, mesh.face_adjacency(faces),
-                                              mesh.face_areas(basis, faces), 0, reliable)
-    else:
-        omega = so3.log_trusted(R)
-        phi = np.linalg.norm(omega, axis=-1)
-        axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
-                        [0.0, 0.0, 1.0])
-        psi = np.zeros_like(omega)
+    phi, psi, axes, _ = _twists(R, faces, basis, rotation_consistency, 0, reliable)
 
     def stretch(sigma, V):
         return (V * sigma[:, None, :]) @ np.swapaxes(V, -1, -2)
