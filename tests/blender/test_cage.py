@@ -11,6 +11,14 @@ from checks import assert_moved, assert_refused, bbox
 
 F32_TOL = 1e-5
 
+try:  # as on a platform without the libigl wheel when LOGEXP_WITHOUT=libigl
+    import igl  # noqa: F401
+    HAS_LIBIGL = True
+except ImportError:
+    HAS_LIBIGL = False
+needs_libigl = pytest.mark.skipif(not HAS_LIBIGL, reason="Make Cage needs libigl; without it "
+                                  "test_make_cage_without_libigl_says_so runs instead")
+
 
 @pytest.mark.parametrize("method", ["MVC", "GREEN", "LOGEXP"])
 def test_unchanged_cage_keeps_the_mesh_and_a_moved_vertex_matches_the_core(blender, method):
@@ -92,6 +100,7 @@ def test_logexp_bake_is_the_same_from_any_frame_and_group_weights_count(blender,
     assert out["moved_by_weights"] > 1e-3
 
 
+@needs_libigl
 @pytest.mark.parametrize("method", ["MVC", "LOGEXP"])
 def test_make_cage_encloses_the_mesh_and_bind_follows_it(blender, method):
     out = blender.run("cage.make_cage_then_bind", method=method)
@@ -137,6 +146,7 @@ def test_bind_reports_how_many_points_are_outside_and_what_happens(blender, meth
     assert any(line in note for note in out["notes"])  # the panel shows it too
 
 
+@needs_libigl
 def test_make_cage_on_100k_vertices_through_the_operator(blender):
     """Make Cage on a dense mesh through the operator (its speed, measured 1.5-2.5 s on a
     loaded machine against the 5 s goal, is a benchmark figure, not a test)."""
@@ -144,3 +154,11 @@ def test_make_cage_on_100k_vertices_through_the_operator(blender):
     assert out["ret"] == [["FINISHED"], ""], out["ret"]
     assert out["n"] >= 100_000
     assert out["clearance"] > 0 and out["n_faces"] <= 200
+
+
+@pytest.mark.skipif(HAS_LIBIGL, reason="runs where libigl is missing (LOGEXP_WITHOUT=libigl)")
+def test_make_cage_without_libigl_says_so(blender):
+    out = blender.run("cage.make_cage_without_libigl")
+    assert out["made"][0] == ["CANCELLED"], out["made"]
+    assert "needs libigl" in out["made"][1] + out["printed"], out
+    assert out["same_objects"] and out["cage"] is None

@@ -309,3 +309,16 @@ def make_cage_on_a_dense_mesh():
     V, F = cage_now(obj)
     return {"ret": ret, "seconds": elapsed, "n": len(rest), "n_faces": len(F),
             "clearance": float(addon.core_cage_make.clearance(V, F, rest).min())}
+
+
+def make_cage_without_libigl():
+    """Make Cage where the libigl wheel is missing (LOGEXP_WITHOUT=libigl): refused with a
+    reason, no object added."""
+    bpy.ops.mesh.primitive_monkey_add()
+    monkey = bpy.context.active_object
+    select_only(monkey)
+    before = sorted(o.name for o in bpy.data.objects)
+    made, printed = scene.run_op_printed(bpy.ops.logexp.cage_make, faces=150)
+    cage = monkey.logexp_cage.cage
+    return {"made": made, "printed": printed, "cage": cage.name if cage else None,
+            "same_objects": sorted(o.name for o in bpy.data.objects) == before}
