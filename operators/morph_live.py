@@ -91,26 +91,7 @@ class MorphRuntime(live.Runtime):
 
         if settings.mode == "BLEND":
             basis = positions(bridge.reference_key_name(obj), shown=False)
-            # A key Relative To another key of the blend is a correction on that key: it
-            # is composed on top of that key's map (read as that key's positions plus its
-            # offset from it); any other key is read as Blender shows it.
-            parent = {n: bridge.relative_key_name(obj, n) for n in names}
-            relative_to = [names.index(parent[n]) if parent[n] in names and parent[n] != n
-                           else None for n in names]
-            keys = []
-            for k, name in enumerate(names):
-                chain = [k]
-                while relative_to[chain[-1]] is not None:
-                    chain.append(relative_to[chain[-1]])
-                    if chain[-1] in chain[:-1]:
-                        raise ValueError(
-                            f'The shape keys "{name}" and "{names[chain[-1]]}" are Relative '
-                            "To each other in a loop: make one of them Relative To the basis")
-                P = positions(names[chain[-1]])
-                for j, i in zip(chain[-2::-1], chain[::-1]):
-                    P = P + (positions(names[j], shown=False)
-                             - positions(names[i], shown=False))
-                keys.append(P)
+            keys, relative_to = self._blend_keys(obj, names, positions)
             yield 0.1
             return (yield jobs.Offload(lambda _progress: morph_core.bind_blend(
                 basis, keys, faces, relative_to=relative_to,
@@ -125,6 +106,30 @@ class MorphRuntime(live.Runtime):
             source, target, faces, interpolation=interpolation,
             area_weighting=area_weighting, turns=turns, path_constraints=constraints),
             0.1, 1.0))
+
+    @staticmethod
+    def _blend_keys(obj, names, positions):
+        """The blend keys' positions and the index of the key each is Relative To (None: the
+        basis). A key Relative To another key of the blend is a correction on that key,
+        composed on top of its map: it is read as that key's positions plus its offset from
+        it; any other key as Blender shows it (``positions(name, shown)``)."""
+        parent = {n: bridge.relative_key_name(obj, n) for n in names}
+        relative_to = [names.index(parent[n]) if parent[n] in names and parent[n] != n
+                       else None for n in names]
+        keys = []
+        for k, name in enumerate(names):
+            chain = [k]  # the key, then the keys it is Relative To, down to one on the basis
+            while relative_to[chain[-1]] is not None:
+                chain.append(relative_to[chain[-1]])
+                if chain[-1] in chain[:-1]:
+                    raise ValueError(
+                        f'The shape keys "{name}" and "{names[chain[-1]]}" are Relative To '
+                        "each other in a loop: make one of them Relative To the basis")
+            P = positions(names[chain[-1]])
+            for j, i in zip(chain[-2::-1], chain[::-1]):
+                P = P + (positions(names[j], shown=False) - positions(names[i], shown=False))
+            keys.append(P)
+        return keys, relative_to
 
     @staticmethod
     def _constraint(obj, item, source, target):
