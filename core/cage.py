@@ -458,14 +458,14 @@ class _LinearPlan(CagePlan):
     def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
                  coordinates):
         super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
-        self._coordinates = coordinates  # (rows, n) float32
+        self._coordinates = coordinates  # (blocks, rows, COLUMN_BLOCK) float32, _ColumnBlocks
         self._fit_origin = cage_vertices.mean(axis=0)
         rest = np.ones((len(cage_vertices), 4))
         rest[:, :3] = cage_vertices - self._fit_origin
         self._fit = np.linalg.pinv(rest)  # (4, nv): pose -> [A^T; t] about the origin
         self._rest_about = np.ascontiguousarray((points - self._fit_origin).T)
         self._rest_rows = self._rows(cage_vertices) - np.where(
-            np.arange(len(self._coordinates))[:, None] < len(cage_vertices),
+            np.arange(coordinates.shape[1])[:, None] < len(cage_vertices),
             self._fit_origin, 0.0)
 
     def _rows(self, V):
@@ -473,23 +473,35 @@ class _LinearPlan(CagePlan):
 
     def _float64_coordinates(self):
         geo, center, size = _unit_geometry(self.rest_cage, self.faces)
-        return _linear_coordinates(self.method, geo, size,
-                                   (self.rest_points - center) / size, np.float64)[0]
+        blocks = _linear_coordinates(self.method, geo, size,
+                                     (self.rest_points - center) / size, np.float64)[0]
+        return _ColumnBlocks.joined(blocks, self.n_points)
 
     def _evaluate(self, V, strengths):
         fit = self._fit @ V  # rows 0-2: A^T; row 3: the image of the fit origin
         linear, moved = fit[:3], fit[3]
         residual = self._rows(V) - self._rest_rows @ linear
         residual[: self.n_cage_vertices] -= moved
-        residual = residual.astype(np.float32)
+        residual = np.ascontiguousarray(residual.T, dtype=np.float32)  # (3, rows)
         x = self._rest_about
-        out = np.empty((3, self.n_points))
+        n = self.n_points
+        blocks = self._coordinates
+        count, _, width = blocks.shape
+        products = np.empty((3, count, width), dtype=np.float32)
+
+        # Per column block: the block is read from memory once and from the cache for its other
+        # two products (one (3, rows) x (rows, width) product is slower: its BLAS kernel is
+        # not bound by memory for 3 rows). One thread: the products are bound by memory, and
+        # two threads over halves of the blocks measured slower (Green, 100k points: 39.8
+        # against 36.3 ms).
+        for b in range(count):
+            for k in range(3):
+                np.dot(residual[k], blocks[b], out=products[k, b])
+        out = np.empty((3, n))
         for k in range(3):
-            # One float32 product per coordinate (measured faster than one (3, rows) x
-            # (rows, n) product, whose BLAS kernel is not bound by memory for 3 columns),
-            # and the affine part as whole-row operations (a (n, 3) x (3, 3) matmul is slow).
+            # The affine part as whole-row operations (an (n, 3) x (3, 3) matmul is slow).
             row = out[k]
-            row[:] = residual[:, k] @ self._coordinates
+            row[:] = products[k].reshape(-1)[:n]
             row += x[0] * linear[0, k]
             row += x[1] * linear[1, k]
             row += x[2] * linear[2, k]
@@ -827,16 +839,16 @@ def _linear_coordinates(method, geo, size, Xu, dtype, chunk_size=DEFAULT_CHUNK, 
     inside = np.zeros(n, dtype=bool)
     on_cage = np.zeros(n, dtype=bool)
     if method == "mvc":
-        C = np.empty((nv, n), dtype=dtype)
+        C = _ColumnBlocks(nv, n, dtype)
 
         def work(s, e):
             vertex, _, ins, on = _mvc_chunk(geo, Xu[s:e], vertices=True, shares=False)
-            C[:, s:e] = vertex
+            C.put(s, e, vertex)
             inside[s:e] = ins
             on_cage[s:e] = on
 
     else:
-        C = np.empty((nv + nf, n), dtype=dtype)
+        C = _ColumnBlocks(nv + nf, n, dtype)
 
         def work(s, e):
             phi, psi, winding, h, d, on = cage_green.chunk(geo, Xu[s:e])
@@ -848,13 +860,43 @@ def _linear_coordinates(method, geo, size, Xu, dtype, chunk_size=DEFAULT_CHUNK, 
                 alpha = d[:, :, out] * geo.inv_height[:, :, None] * shares[:, None, :]
                 phi[:, out] += geo.scatter @ alpha.reshape(3 * nf, -1)
                 psi[:, out] -= shares * h[:, out]
-            C[:nv, s:e] = phi
-            C[nv:, s:e] = psi * size
+            C.put(s, e, np.concatenate([phi, psi * size]))
             inside[s:e] = ins
             on_cage[s:e] = on.any(axis=0)
 
     map_chunks(work, n, chunk_size, threads, progress)
-    return C, inside, on_cage
+    return C.blocks, inside, on_cage
+
+
+# Points per column block of stored mean value and Green coordinates: a block of a ~250-vertex
+# cage's float32 coordinates (2 MB) stays in the cache for a frame's three products. Measured
+# on 100k points in a 242-vertex cage, the product of a frame: 14.3 ms as three products over
+# one (rows, n) array, 9.5 ms over blocks of 2048 points (1024: 14 ms, 4096: 10 ms).
+COLUMN_BLOCK = 2048
+
+
+class _ColumnBlocks:
+    """A (rows, n) array stored as ``blocks`` (ceil(n / COLUMN_BLOCK), rows, COLUMN_BLOCK),
+    zero past column n: each block of columns contiguous."""
+
+    def __init__(self, rows, n, dtype):
+        count = max(1, -(-n // COLUMN_BLOCK))
+        self.blocks = np.zeros((count, rows, COLUMN_BLOCK), dtype=dtype)
+
+    def put(self, s, e, values):
+        """Set columns s..e to ``values`` (rows, e - s)."""
+        start = s
+        while start < e:
+            b, lo = divmod(start, COLUMN_BLOCK)
+            stop = min((b + 1) * COLUMN_BLOCK, e)
+            self.blocks[b, :, lo:lo + stop - start] = values[:, start - s:stop - s]
+            start = stop
+
+    @staticmethod
+    def joined(blocks, n):
+        """The (rows, n) array of ``blocks``."""
+        return np.ascontiguousarray(
+            blocks.transpose(1, 0, 2).reshape(blocks.shape[1], -1)[:, :n])
 
 
 def outside_warning(method, n_outside, n):

@@ -94,3 +94,17 @@ def test_logexp_spin_over_frames_keeps_turning():
         out = b.evaluate((CAGE_V - o) @ R.T + o, rotation=0.5)
         half = so3.exp(np.radians(0.5 * degrees) * axis)
         assert rel_err(out, (inner - o) @ half.T + o) <= 1e-6, degrees
+
+
+@pytest.mark.parametrize("method", ["mvc", "green"])
+def test_frames_over_several_column_blocks(rng, method):
+    """The coordinates are stored in blocks of ``COLUMN_BLOCK`` points; binding chunks of 300
+    points straddle the block edges. Every point, the last partial block's included, gets its
+    own coordinates' frame (a point written into a neighbour's column would be off by the
+    distance between them, far beyond the float32 tolerance)."""
+    n = 2 * cage.COLUMN_BLOCK + 700
+    points = rng.uniform(-0.4, 0.4, size=(n, 3))
+    b = cage.bind(points, CAGE_V, CAGE_F, method, chunk_size=300)
+    V = bend(CAGE_V, 1.0)
+    assert rel_err(b.evaluate(V), float64_frame(b, V)) <= FLOAT32_RTOL
+    assert rel_err(float64_frame(b, CAGE_V), points) <= 1e-13
