@@ -35,6 +35,7 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from . import _checks, facegraph, kernels, mesh, polar, quaternion, so3
 from .gradient_field import GradientField
@@ -452,6 +453,7 @@ class _PartedKernel:
         self._lock = threading.Lock()
         count = 2 if m >= _PARALLEL_FACES and thread_count() > 1 else 1
         bounds = np.linspace(0, m, count + 1).astype(np.int64)
+        self._bounds = bounds
         self.parts = []
         for lo, hi in zip(bounds[:-1], bounds[1:]):
             part = {name: np.ascontiguousarray(a[..., lo:hi], dtype=dtype)
@@ -460,9 +462,7 @@ class _PartedKernel:
             self.parts.append(part)
 
     def _columns(self, value, part):
-        products = self._products(value, part)
-        scatter = part["scatter"]
-        return [scatter @ products[c].reshape(-1) for c in range(3)]
+        return self._scattered(part, self._products(value, part))
 
     def _rhs(self, value):
         """``G^T M T``, (n, 3) float64, for the frame's ``value`` (a time or weights); one
@@ -470,13 +470,25 @@ class _PartedKernel:
         with self._lock:
             return self._rhs_parts(value)
 
+    def _each(self, fn, *args):
+        """``[fn(part, *per_part) ...]`` over the parts, the second on a worker thread;
+        ``args`` are sequences with one entry per part."""
+        calls = [(part,) + tuple(a[i] for a in args) for i, part in enumerate(self.parts)]
+        if len(calls) == 1:
+            return [fn(*calls[0])]
+        job = thread_pool().submit(fn, *calls[1])
+        first = fn(*calls[0])
+        return [first, job.result()]
+
+    def _scattered(self, part, products):
+        scatter = part["scatter"]
+        return [scatter @ products[c].reshape(-1) for c in range(3)]
+
     def _rhs_parts(self, value):
-        if len(self.parts) == 1:
-            columns, others = self._columns(value, self.parts[0]), None
-        else:
-            job = thread_pool().submit(self._columns, value, self.parts[1])
-            columns = self._columns(value, self.parts[0])
-            others = job.result()
+        return self._summed(self._each(lambda part: self._columns(value, part)))
+
+    def _summed(self, results):
+        columns, others = results[0], (results[1] if len(results) > 1 else None)
         b = np.empty((self.n, 3))
         for c in range(3):
             if others is None:
@@ -608,24 +620,34 @@ class _FrameKernel(_PartedKernel):
 # takes the linear sum's own map G(w) = I + sum_k w_k (A_k - I) on every face where G keeps
 # the face's in-plane stretches within the band of its inputs (each key's map, the identity
 # and the blended stretch S(w)), and the rotation-aware map where G shrinks or swells a face
-# beyond it by more than 3 % (fully past 6 %: rotations that disagree, the linear sum's own
-# fault; two keys turning 100 and 160 deg at weights (0.5, 0.5) shrink it by 13 %) or where a
-# key turns the face past half a turn (whole turns, which the linear sum cannot follow; a
-# lower bound let the spurious turns of the rig's sliver faces in: 12 of 14 hard pairs failed
-# with 90 deg, 2 with 180 deg).
-# Measured on the ICT facial rig, all 351 pairs of its mouth and jaw shapes at weights (1, 1):
-# 61 pairs had more than 10 edges over 50 % outside the band of the inputs and the linear
-# sum, or more than 0.5 % over 10 % (worst 127 edges, jawForward + jawOpen); 9 with this
-# rule, every one within 0.5 % (worst 52 edges, mouthClose + mouthShrugLower; jawOpen +
-# mouthClose 98 -> 37). The rule's share is the weight added
-# on top of the strongest key (the sum of the others, up to 1): one key alone, at any weight,
-# keeps the rotation-aware map everywhere, so the one-key blend stays the two-key morph.
-# The check costs a frame of the 100k-vertex benchmark blend 90 ms instead of 64 (medians,
-# interleaved in one run) while two keys are on; one key alone costs what it did. Reading
-# only the keys that are on brought it to 116 ms of CPU time where the blend before the check
-# takes 84 and with the first check 140 (medians of 18 frames each, interleaved in one run
-# on a loaded machine; x1.38 of the blend before it, the goal is x1.15).
+# beyond it (rotations that disagree, the linear sum's own fault: two keys turning 100 and
+# 160 deg at weights (0.5, 0.5) shrink it by 13 %) or where a key turns the face past half a
+# turn (whole turns, which the linear sum cannot follow; a lower bound let the spurious turns
+# of the rig's sliver faces in: 12 of 14 hard pairs failed with 90 deg, 2 with 180 deg).
+# The mistrust of G is 0 within 3 % of the band (``_TRUST``) and 1 past 13 %
+# (``_TRUST_NONE``), then spread over the face graph (the mean over each face and its
+# neighbours, ``_SPREAD_RINGS`` times) and raised to ``_MISTRUST_POWER``: a share that jumps
+# from one face to the next puts maps of the two kinds side by side, and that seam was where
+# the blends tore; the power keeps the linear sum wherever mistrust is only scattered, and
+# a region untrusted throughout keeps the full rotation-aware map (the rigid 130 deg turn).
+# Measured on the ICT facial rig, all 351 pairs of its mouth and jaw shapes at weights (1, 1),
+# against the goal (at most 10 edges over 50 % outside the band of the inputs and the linear
+# sum, at most 0.5 % over 10 %): 61 pairs failed it with the rotation-aware map alone (worst
+# 127 edges, jawForward + jawOpen); 9 with the mistrust per face, unspread (worst 52,
+# mouthClose + mouthShrugLower); none with the spread (worst 8, the same pair, 0.20 %).
+# Variants on its 16 hardest pairs (pairs over the goal / worst count): ramp to 0.87 and 5
+# rings, power 1: 3 / 40; power 3, 8 rings: 1 / 18; 12 rings, power 5: 0 / 8 (these
+# constants); a wider ramp (to 0.7) passes too but leaves the rigid turn 4 % short.
+# The share is the weight added on top of the strongest key (the sum of the others, up to 1):
+# one key alone, at any weight, keeps the rotation-aware map everywhere, so the one-key blend
+# stays the two-key morph. The frame is two passes over the parts with the spread between:
+# on the 100k-vertex benchmark blend with two keys on, 68.0 ms against 63.1 before this work
+# on issue 10 (569c9b1) and 58.5 with the unspread rule (medians of 15, interleaved in one
+# quiet run; CPU time 99 against 115 ms); one key on, 32.0 against 33.4 ms.
 _TRUST = 0.97
+_TRUST_NONE = 0.87
+_SPREAD_RINGS = 12
+_MISTRUST_POWER = 5
 _TURN_FROM, _TURN_FULL = np.radians(180.0), np.radians(270.0)
 
 
@@ -660,20 +682,46 @@ def _added_weight(w, corrections=None):
     return float(a.sum() - a.max()) if a.size else 0.0
 
 
-def _turned_share(added, Gh, Sh, gram, band, turns):
-    """Per face (m,), the share of the rotation-aware map in a blend with ``added`` weight on
-    top of its strongest key (see ``_TRUST``), from the products of the linear sum's map
-    ``Gh`` and of the blended stretch ``Sh`` (3, 2, m), the Gram entries ``gram`` (3, m),
-    and the band (2, k, m) and turn angles (k, m) of the keys that are on."""
+def _mistrust(Gh, Sh, gram, band):
+    """Per face (m,), how far the linear sum's map leaves the band of its inputs (see
+    ``_TRUST``), before ``_FaceSpread``: 0 within ``_TRUST``, 1 past ``_TRUST_NONE``. From the
+    products of the linear sum's map ``Gh`` and of the blended stretch ``Sh`` (3, 2, m), the
+    Gram entries ``gram`` (3, m) and the band (2, k, m) of the keys that are on."""
     low_S, high_S = _plane_stretch(Sh[:, 0], Sh[:, 1], gram)
     low_G, high_G = _plane_stretch(Gh[:, 0], Gh[:, 1], gram)
     low = np.minimum(np.minimum(band[0].min(0), 1.0), low_S)
     high = np.maximum(np.maximum(band[1].max(0), 1.0), high_S)
     with np.errstate(divide="ignore", invalid="ignore"):
         fit = np.nan_to_num(np.minimum(low_G / low, high / high_G), nan=0.0)
-    share = np.clip((_TRUST - fit) / (_TRUST - _TRUST ** 2), 0.0, 1.0)
+    return np.clip((_TRUST - fit) / (_TRUST - _TRUST_NONE), 0.0, 1.0)
+
+
+def _turned_share(added, mistrust, turns):
+    """Per face (m,), the share of the rotation-aware map in a blend with ``added`` weight on
+    top of its strongest key: the spread ``mistrust`` of the linear sum, or the turn angles
+    (k, m) of the keys that are on past half a turn (see ``_TRUST``)."""
     turned = np.clip((turns.max(0) - _TURN_FROM) / (_TURN_FULL - _TURN_FROM), 0.0, 1.0)
-    return 1.0 - min(added, 1.0) * (1.0 - np.maximum(share, turned))
+    return 1.0 - min(added, 1.0) * (1.0 - np.maximum(mistrust ** _MISTRUST_POWER, turned))
+
+
+class _FaceSpread:
+    """The mean of a per-face value over each face and its edge neighbours, ``rings`` times
+    (a smoothing over about that many rings of faces): (m,) -> (m,)."""
+
+    def __init__(self, faces, rings=_SPREAD_RINGS, dtype=np.float64):
+        m = len(faces)
+        pairs = mesh.face_adjacency(faces) if m else np.zeros((0, 2), dtype=np.int64)
+        rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(m)])
+        cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(m)])
+        count = np.bincount(rows, minlength=m).astype(np.float64)
+        self._mean = sp.csr_matrix(((1.0 / count[rows]).astype(dtype), (rows, cols)),
+                                   shape=(m, m))
+        self.rings = rings
+
+    def __call__(self, x):
+        for _ in range(self.rings):
+            x = self._mean @ x
+        return x
 
 
 def _weighted_sum(w, on, stack):
@@ -701,7 +749,10 @@ class _BlendKernel(_PartedKernel):
 
     def __init__(self, field, phi, axes, psi, dS, lin, band, turns, gram, corrections=None):
         self._corrections = corrections  # (K,) bool: keys relative to another key
-        self._split(field, np.float32 if phi.shape[1] >= _FLOAT32_FACES else np.float64, {
+        dtype = np.float32 if phi.shape[1] >= _FLOAT32_FACES else np.float64
+        # The smoothing of the mistrust, for keys on together (two keys or more).
+        self._spread = _FaceSpread(field.faces, dtype=dtype) if len(phi) > 1 else None
+        self._split(field, dtype, {
             "halves": 0.5 * phi,  # (K, m)
             "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
             "psi": np.transpose(psi, (0, 2, 1)),  # (K, 3, m)
@@ -713,10 +764,10 @@ class _BlendKernel(_PartedKernel):
             # stretch band (2, K, m), its turn angle (K, m), the Gram entries of h (3, m).
             "lin": lin, "band": band, "turns": turns, "gram": gram})
 
-    def _products(self, w, part):
-        """(3 coordinates, 2 corners, m') products; only the keys that are on are read, each
-        once, and every (3, 2, m') array is made once and then updated in place."""
-        on = np.flatnonzero(w)
+    def _turned(self, w, on, part):
+        """The rotation-aware products ``A_f(w) h`` and the blended stretch's ``S(w) h``, each
+        (3 coordinates, 2 corners, m'); only the keys ``on`` are read, each once, and every
+        (3, 2, m') array is made once and then updated in place."""
         size = part["halves"].shape[1]
         q = None
         for k in on:  # each key's turn, in key order
@@ -737,19 +788,41 @@ class _BlendKernel(_PartedKernel):
         h = part["h"]  # (3, 2, m')
         v = np.stack(kernels.sym_apply(_weighted_sum(w, on, part["dS"]), h))
         v += h  # S(w) h
-        turned = np.einsum("cjn,jkn->ckn", R, v)
+        return np.einsum("cjn,jkn->ckn", R, v), v
+
+    def _products(self, w, part):
+        """The products of a frame without keys on together (see ``_rhs_parts``)."""
+        return self._turned(w, np.flatnonzero(w), part)[0]
+
+    def _rhs_parts(self, w):
+        """With keys on together the linear sum's mistrust is spread over the whole face
+        graph between two passes over the parts: the first makes the products and the
+        mistrust, the second mixes them with the spread share and scatters."""
         added = _added_weight(w, self._corrections)
         if added <= 0.0:
-            return turned
-        Gh = h.copy()  # the linear sum's map G(w) h
+            return super()._rhs_parts(w)
+        on = np.flatnonzero(w)
+        mistrust = self._spread(np.concatenate(self._each(
+            lambda part: self._first_pass(w, on, part))))
+        pieces = [mistrust[lo:hi] for lo, hi in zip(self._bounds[:-1], self._bounds[1:])]
+        return self._summed(self._each(
+            lambda part, piece: self._second_pass(w, on, added, part, piece), pieces))
+
+    def _first_pass(self, w, on, part):
+        turned, v = self._turned(w, on, part)
+        Gh = part["h"].copy()  # the linear sum's map G(w) h
         for k in on:
             Gh += w[k] * part["lin"][k]
-        alpha = _turned_share(added, Gh, v, part["gram"], part["band"][:, on],
-                              part["turns"][on])
+        part["stage"] = turned, Gh
+        return _mistrust(Gh, v, part["gram"], part["band"][:, on])
+
+    def _second_pass(self, w, on, added, part, mistrust):
+        turned, Gh = part.pop("stage")
+        alpha = _turned_share(added, mistrust, part["turns"][on])
         turned -= Gh
         turned *= alpha
         turned += Gh
-        return turned
+        return self._scattered(part, turned)
 
     def rhs(self, w):
         """``G^T M T(w)``, (n, 3) float64."""
@@ -1074,8 +1147,10 @@ class BlendPlan:
         h = self._rebuild.field.corner_gradients
         nz = np.flatnonzero(w)
         Sh = np.einsum("mcd,jdm->cjm", S, h)
-        alpha = _turned_share(added, np.einsum("mcd,jdm->cjm", G, h), Sh,
-                              self._gram, self._band[:, nz], self._turns[nz])
+        spread = _FaceSpread(kept)
+        mistrust = spread(_mistrust(np.einsum("mcd,jdm->cjm", G, h), Sh, self._gram,
+                                    self._band[:, nz]))
+        alpha = _turned_share(added, mistrust, self._turns[nz])
         return G + alpha[:, None, None] * (turned - G)
 
     def rhs(self, weights):

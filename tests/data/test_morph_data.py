@@ -51,3 +51,38 @@ def test_facial_rig_shapes(shape):
     V, F, archive = load("ict-face")
     names = [str(n) for n in archive["names"]]
     check_pair(V[0], V[names.index(shape)], F)
+
+
+# N-way on the facial rig (issue 10's goal): mouth and jaw shapes on together at weights
+# (1, 1), at most 10 edges more than 50 % and at most 0.5 % of edges more than 10 % outside
+# the band of every input (the basis, both shapes) and of the linear sum. These are the pairs
+# that were over the goal or nearest to it over all 351 pairs (mouthClose is sculpted as a
+# correction on top of jawOpen); the whole table is `issues show 10`'s note.
+NWAY_PAIRS = [("mouthClose", "mouthShrugLower"), ("jawOpen", "mouthClose"),
+              ("jawForward", "mouthRollUpper"), ("mouthClose", "mouthLeft"),
+              ("mouthClose", "mouthRight"), ("jawLeft", "mouthClose"),
+              ("jawForward", "mouthClose"), ("mouthRollUpper", "mouthShrugLower"),
+              ("mouthClose", "mouthPucker"), ("jawLeft", "jawRight"), ("jawForward", "jawOpen"),
+              ("mouthSmile_L", "mouthSmile_R")]
+
+
+@pytest.fixture(scope="module")
+def facial_blend():
+    V, F, archive = load("ict-face")
+    names = [str(n) for n in archive["names"]]
+    used = sorted({names.index(s) for pair in NWAY_PAIRS for s in pair})
+    plan = morph.bind_blend(V[0], V[used], F)
+    return V, F, names, used, plan
+
+
+@pytest.mark.parametrize("pair", NWAY_PAIRS, ids=lambda p: "+".join(p))
+def test_facial_rig_shapes_on_together(facial_blend, pair):
+    V, F, names, used, plan = facial_blend
+    a, b = (used.index(names.index(s)) for s in pair)
+    w = np.zeros(len(used))
+    w[[a, b]] = 1.0
+    X = plan.evaluate(w)
+    basis, A, B = V[0], V[used[a]], V[used[b]]
+    excess = mesh.edge_band_excess((basis, A, B, A + B - basis), X, F)
+    share, count = 100.0 * np.mean(excess > 0.1), int(np.count_nonzero(excess > 0.5))
+    assert count <= 10 and share <= 0.5, f"{share:.3f} % / {count} edges"
