@@ -86,12 +86,13 @@ class GradientField:
         self.laplacian = _drop_negligible(sp.csc_matrix((L.data, L.indices, L.indptr),
                                                         shape=L.shape))
 
-    def corner_scatter(self, lo, hi, dtype=np.float64):
-        """The sparse sum ``(n, 2k)`` that turns the products of faces ``lo:hi`` (k of them),
-        corner 0 of every face then corner 1, into their part of ``G^T M T``: face f's
-        corner-k product goes to vertex k with + and to vertex 2 with -."""
-        f0, f1, f2 = self.faces[lo:hi].T
-        k = hi - lo
+    def corner_scatter(self, faces, dtype=np.float64):
+        """The sparse sum ``(n, 2k)`` that turns the products of ``faces`` (a slice or index
+        array of the kept faces, k of them), corner 0 of every face then corner 1, into their
+        part of ``G^T M T``: face f's corner-k product goes to vertex k with + and to vertex 2
+        with -."""
+        f0, f1, f2 = self.faces[faces].T
+        k = len(f0)
         cols = np.arange(k)
         rows = np.concatenate([f0, f2, f1, f2])
         cols = np.concatenate([cols, cols, cols + k, cols + k])
@@ -122,7 +123,7 @@ class GradientField:
         """``G^T M T`` from the products ``A_f h_fk`` for corners k = 0, 1, (2, 3, m')."""
         m = len(self.faces)
         if self._scatter is None:
-            self._scatter = self.corner_scatter(0, m)
+            self._scatter = self.corner_scatter(slice(0, m))
         return self._scatter @ np.ascontiguousarray(np.transpose(Ah, (0, 2, 1))).reshape(2 * m, 3)
 
 

@@ -446,23 +446,30 @@ class _PartedKernel:
     Subclasses compute each part's products ``A_f h_fk`` as (3 coordinates, 2 corners, m').
     """
 
-    def _split(self, field, dtype, arrays):
-        """Store contiguous per-part copies of ``arrays`` (name -> (..., m) array)."""
+    def _split(self, field, dtype, arrays, groups=None):
+        """Store contiguous per-part copies of ``arrays`` (name -> (..., m) array): halves of
+        the face order, or the two index arrays ``groups`` gives for them."""
         m = len(field.faces)
         self.n, self.dtype = field.n, dtype
         self._lock = threading.Lock()
         count = 2 if m >= _PARALLEL_FACES and thread_count() > 1 else 1
-        bounds = np.linspace(0, m, count + 1).astype(np.int64)
-        self._bounds = bounds
+        if count == 1:
+            groups = [slice(0, m)]
+        elif groups is None:
+            bounds = np.linspace(0, m, count + 1).astype(np.int64)
+            groups = [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]
+        self.groups = groups
         self.parts = []
-        for lo, hi in zip(bounds[:-1], bounds[1:]):
-            part = {name: np.ascontiguousarray(a[..., lo:hi], dtype=dtype)
+        for faces in groups:
+            part = {name: np.ascontiguousarray(a[..., faces], dtype=dtype)
                     for name, a in arrays.items()}
-            part["scatter"] = field.corner_scatter(lo, hi, dtype)
+            part["scatter"] = field.corner_scatter(faces, dtype)
             self.parts.append(part)
 
     def _columns(self, value, part):
-        return self._scattered(part, self._products(value, part))
+        products = self._products(value, part)
+        scatter = part["scatter"]
+        return [scatter @ products[c].reshape(-1) for c in range(3)]
 
     def _rhs(self, value):
         """``G^T M T``, (n, 3) float64, for the frame's ``value`` (a time or weights); one
@@ -470,25 +477,13 @@ class _PartedKernel:
         with self._lock:
             return self._rhs_parts(value)
 
-    def _each(self, fn, *args):
-        """``[fn(part, *per_part) ...]`` over the parts, the second on a worker thread;
-        ``args`` are sequences with one entry per part."""
-        calls = [(part,) + tuple(a[i] for a in args) for i, part in enumerate(self.parts)]
-        if len(calls) == 1:
-            return [fn(*calls[0])]
-        job = thread_pool().submit(fn, *calls[1])
-        first = fn(*calls[0])
-        return [first, job.result()]
-
-    def _scattered(self, part, products):
-        scatter = part["scatter"]
-        return [scatter @ products[c].reshape(-1) for c in range(3)]
-
     def _rhs_parts(self, value):
-        return self._summed(self._each(lambda part: self._columns(value, part)))
-
-    def _summed(self, results):
-        columns, others = results[0], (results[1] if len(results) > 1 else None)
+        if len(self.parts) == 1:
+            columns, others = self._columns(value, self.parts[0]), None
+        else:
+            job = thread_pool().submit(self._columns, value, self.parts[1])
+            columns = self._columns(value, self.parts[0])
+            others = job.result()
         b = np.empty((self.n, 3))
         for c in range(3):
             if others is None:
@@ -640,10 +635,12 @@ class _FrameKernel(_PartedKernel):
 # constants); a wider ramp (to 0.7) passes too but leaves the rigid turn 4 % short.
 # The share is the weight added on top of the strongest key (the sum of the others, up to 1):
 # one key alone, at any weight, keeps the rotation-aware map everywhere, so the one-key blend
-# stays the two-key morph. The frame is two passes over the parts with the spread between:
-# on the 100k-vertex benchmark blend with two keys on, 68.0 ms against 63.1 before this work
-# on issue 10 (569c9b1) and 58.5 with the unspread rule (medians of 15, interleaved in one
-# quiet run; CPU time 99 against 115 ms); one key on, 32.0 against 33.4 ms.
+# stays the two-key morph. Each part of the kernel spreads the mistrust over its own faces
+# and the other part's within reach, on its own thread (``_FaceSpread.restricted``; the parts
+# are halves in space, ``_halves_in_space``). On the 100k-vertex benchmark blend with two keys
+# on, a frame takes 56.7 ms against 49.4 before the work on issue 10 (e015009: no check of
+# the linear sum; medians of 21, interleaved in one quiet run; CPU time 92.8 against 79.3 ms);
+# one key on, 31.8 against 45.6 ms.
 _TRUST = 0.97
 _TRUST_NONE = 0.87
 _SPREAD_RINGS = 12
@@ -706,7 +703,13 @@ def _turned_share(added, mistrust, turns):
 
 class _FaceSpread:
     """The mean of a per-face value over each face and its edge neighbours, ``rings`` times
-    (a smoothing over about that many rings of faces): (m,) -> (m,)."""
+    (a smoothing over about that many rings of faces): (m,) -> (m,).
+
+    ``around(lo, hi)`` gives the faces of the other parts within ``rings`` rings of faces
+    lo..hi, and ``restricted`` the operator over those faces and the part's own: the value it
+    gives the own faces is the whole mesh's (a face's value after k means depends on the
+    faces within k rings only), so each part of a kernel spreads on its own thread with no
+    exchange between them."""
 
     def __init__(self, faces, rings=_SPREAD_RINGS, dtype=np.float64):
         m = len(faces)
@@ -719,9 +722,43 @@ class _FaceSpread:
         self.rings = rings
 
     def __call__(self, x):
+        return self._apply(self._mean, x)
+
+    def _apply(self, mean, x):
         for _ in range(self.rings):
-            x = self._mean @ x
+            x = mean @ x
         return x
+
+    def around(self, faces):
+        """Indices of the faces other than ``faces`` (an index array) within ``rings`` rings
+        of them."""
+        reach = np.zeros(self._mean.shape[0], dtype=np.float32)
+        reach[faces] = 1.0
+        pattern = self._mean.astype(bool).astype(np.float32)
+        for _ in range(self.rings):
+            reach = np.minimum(pattern @ reach, 1.0)
+        reach[faces] = 0.0
+        return np.flatnonzero(reach)
+
+    def restricted(self, faces, ghost):
+        """``spread(x)`` for ``faces`` from ``x`` over them and then ``ghost``."""
+        idx = np.concatenate([faces, ghost])
+        mean = self._mean[idx][:, idx].tocsr()
+        return lambda x: self._apply(mean, x)[: len(faces)]
+
+
+def _halves_in_space(vertices, faces):
+    """Two halves of ``faces`` split at the median of their centroids along the mesh's
+    longest extent, for a kernel's parts: few faces of one then lie near the other
+    (``_FaceSpread.around``), on any face order (a tube's triangles listed first of every
+    quad, then second, put every face of one half of the order beside the other)."""
+    if not len(faces):
+        return None
+    centroids = vertices[faces].mean(axis=1)
+    axis = int(np.argmax(np.ptp(centroids, axis=0)))
+    order = np.argsort(centroids[:, axis], kind="stable")
+    half = len(order) // 2
+    return [np.sort(order[:half]), np.sort(order[half:])]
 
 
 def _weighted_sum(w, on, stack):
@@ -747,22 +784,34 @@ class _BlendKernel(_PartedKernel):
     weights give each key's map exactly. Large meshes run in float32 like the two-key morph.
     """
 
-    def __init__(self, field, phi, axes, psi, dS, lin, band, turns, gram, corrections=None):
+    def __init__(self, field, phi, axes, psi, dS, lin, band, turns, gram, corrections=None,
+                 groups=None):
+        """groups: the faces of the two parts (``_halves_in_space``), or None for halves of
+        the face order."""
         self._corrections = corrections  # (K,) bool: keys relative to another key
         dtype = np.float32 if phi.shape[1] >= _FLOAT32_FACES else np.float64
-        # The smoothing of the mistrust, for keys on together (two keys or more).
-        self._spread = _FaceSpread(field.faces, dtype=dtype) if len(phi) > 1 else None
-        self._split(field, dtype, {
-            "halves": 0.5 * phi,  # (K, m)
-            "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
-            "psi": np.transpose(psi, (0, 2, 1)),  # (K, 3, m)
+        # What the share of keys on together needs (see _TRUST): (A_k - I) h (K, 3, 2, m),
+        # each key's in-plane stretch band (2, K, m), the Gram entries of h (3, m); with S_k - I
+        # and h, also for the faces of the other part within the spread's reach.
+        mixing = {
             # Each key's stretch less the identity, S_k - I, as six entries (K, 6, m).
             "dS": dS,
             # The corner gradients in the products' layout (3 coordinates, 2 corners, m).
             "h": np.transpose(field.corner_gradients, (1, 0, 2)),
-            # For keys on together (see _TRUST): (A_k - I) h (K, 3, 2, m), each key's in-plane
-            # stretch band (2, K, m), its turn angle (K, m), the Gram entries of h (3, m).
-            "lin": lin, "band": band, "turns": turns, "gram": gram})
+            "lin": lin, "band": band, "gram": gram}
+        self._split(field, dtype, dict(mixing, **{
+            "halves": 0.5 * phi,  # (K, m)
+            "axes": np.transpose(axes, (0, 2, 1)),  # (K, 3, m)
+            "psi": np.transpose(psi, (0, 2, 1)),  # (K, 3, m)
+            "turns": turns}), groups)  # each key's turn angle (K, m)
+        if len(phi) > 1:  # keys can be on together
+            spread = _FaceSpread(field.faces, dtype=dtype)
+            for part, faces in zip(self.parts, self.groups):
+                own = np.arange(len(field.faces))[faces]
+                ghost = spread.around(own)
+                part["ghost"] = {name: np.ascontiguousarray(a[..., ghost], dtype=dtype)
+                                 for name, a in mixing.items()}
+                part["spread"] = spread.restricted(own, ghost)
 
     def _turned(self, w, on, part):
         """The rotation-aware products ``A_f(w) h`` and the blended stretch's ``S(w) h``, each
@@ -785,44 +834,45 @@ class _BlendKernel(_PartedKernel):
         np.multiply(psi, scale, out=remainder[1:])
         q = remainder if q is None else kernels.quaternion_product(q, remainder)
         R = kernels.quaternion_matrix(q)
-        h = part["h"]  # (3, 2, m')
-        v = np.stack(kernels.sym_apply(_weighted_sum(w, on, part["dS"]), h))
-        v += h  # S(w) h
+        v = self._stretched(w, on, part)
         return np.einsum("cjn,jkn->ckn", R, v), v
 
-    def _products(self, w, part):
-        """The products of a frame without keys on together (see ``_rhs_parts``)."""
-        return self._turned(w, np.flatnonzero(w), part)[0]
+    @staticmethod
+    def _stretched(w, on, arrays):
+        """``S(w) h`` (3, 2, m') for the keys ``on``."""
+        h = arrays["h"]  # (3, 2, m')
+        v = np.stack(kernels.sym_apply(_weighted_sum(w, on, arrays["dS"]), h))
+        v += h
+        return v
 
-    def _rhs_parts(self, w):
-        """With keys on together the linear sum's mistrust is spread over the whole face
-        graph between two passes over the parts: the first makes the products and the
-        mistrust, the second mixes them with the spread share and scatters."""
+    @staticmethod
+    def _mistrust(w, on, arrays, v):
+        """The linear sum's map ``G(w) h`` and its ``_mistrust`` (m',) for ``v = S(w) h``."""
+        Gh = arrays["h"].copy()
+        for k in on:
+            Gh += w[k] * arrays["lin"][k]
+        return Gh, _mistrust(Gh, v, arrays["gram"], arrays["band"][:, on])
+
+    def _products(self, w, part):
+        """(3 coordinates, 2 corners, m') products. With keys on together, mixed with the
+        linear sum's map by the spread mistrust (see ``_TRUST``): the part spreads it over
+        its own faces and the other part's within reach (``_FaceSpread.restricted``), so
+        the parts need not meet."""
+        on = np.flatnonzero(w)
+        turned, v = self._turned(w, on, part)
         added = _added_weight(w, self._corrections)
         if added <= 0.0:
-            return super()._rhs_parts(w)
-        on = np.flatnonzero(w)
-        mistrust = self._spread(np.concatenate(self._each(
-            lambda part: self._first_pass(w, on, part))))
-        pieces = [mistrust[lo:hi] for lo, hi in zip(self._bounds[:-1], self._bounds[1:])]
-        return self._summed(self._each(
-            lambda part, piece: self._second_pass(w, on, added, part, piece), pieces))
-
-    def _first_pass(self, w, on, part):
-        turned, v = self._turned(w, on, part)
-        Gh = part["h"].copy()  # the linear sum's map G(w) h
-        for k in on:
-            Gh += w[k] * part["lin"][k]
-        part["stage"] = turned, Gh
-        return _mistrust(Gh, v, part["gram"], part["band"][:, on])
-
-    def _second_pass(self, w, on, added, part, mistrust):
-        turned, Gh = part.pop("stage")
-        alpha = _turned_share(added, mistrust, part["turns"][on])
+            return turned
+        Gh, mistrust = self._mistrust(w, on, part, v)
+        ghost = part["ghost"]
+        if ghost["gram"].shape[-1]:
+            _, beyond = self._mistrust(w, on, ghost, self._stretched(w, on, ghost))
+            mistrust = np.concatenate([mistrust, beyond])
+        alpha = _turned_share(added, part["spread"](mistrust), part["turns"][on])
         turned -= Gh
         turned *= alpha
         turned += Gh
-        return self._scattered(part, turned)
+        return turned
 
     def rhs(self, w):
         """``G^T M T(w)``, (n, 3) float64."""
@@ -1068,7 +1118,7 @@ class BlendPlan:
         self._corrections = parents[self._order] >= 0
         self._kernel = _BlendKernel(self._rebuild.field, self._phi, self._axes, self._psi,
                                     self._dS, lin, self._band, self._turns, self._gram,
-                                    self._corrections)
+                                    self._corrections, _halves_in_space(basis, kept))
         self._c_basis = self._rebuild.barycenters(basis)
         self._c_keys = np.stack([self._rebuild.barycenters(k) for k in shown])
         self._rebuild.solver.wait()

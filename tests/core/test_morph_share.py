@@ -58,3 +58,24 @@ def test_share_is_full_where_the_linear_sum_is_untrusted_and_follows_added_weigh
     # A key that turns a face a whole turn keeps the rotation-aware map there.
     turns[1, 0] = np.radians(360.0)
     assert morph._turned_share(1.0, mistrust, turns)[0] == 1.0
+
+
+def test_a_part_spreads_over_its_faces_and_those_within_reach_as_the_whole_mesh_does(rng):
+    """Each part of a large blend spreads the mistrust on its own thread, over its faces and
+    the other part's faces within ``rings`` rings (``_FaceSpread.around``): its own faces
+    get the whole mesh's values, for any split of the faces."""
+    V, F = sheet()
+    spread = morph._FaceSpread(F)
+    x = rng.uniform(size=len(F)) ** 4
+    whole = spread(x)
+    halves = morph._halves_in_space(V, F)
+    for own in halves + [np.flatnonzero(rng.uniform(size=len(F)) < 0.5)]:
+        ghost = spread.around(own)
+        assert not np.isin(ghost, own).any()
+        local = spread.restricted(own, ghost)(np.concatenate([x[own], x[ghost]]))
+        np.testing.assert_allclose(local, whole[own], rtol=0, atol=1e-14)
+    # Split in space, a half of the sheet reaches only a band of the other half: measured
+    # 15 % of the faces (12 rings of the 80 across), against all of them for a split that
+    # interleaves the faces.
+    assert max(len(spread.around(h)) for h in halves) <= 0.2 * len(F)
+    assert len(spread.around(np.arange(0, len(F), 2))) == len(F) // 2
