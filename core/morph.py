@@ -698,16 +698,30 @@ def _turned_share(added, mistrust, turns):
     top of its strongest key: the spread ``mistrust`` of the linear sum, or the turn angles
     (k, m) of the keys that are on past half a turn (see ``_TRUST``)."""
     turned = np.clip((turns.max(0) - _TURN_FROM) / (_TURN_FULL - _TURN_FROM), 0.0, 1.0)
-    return 1.0 - min(added, 1.0) * (1.0 - np.maximum(mistrust ** _MISTRUST_POWER, turned))
+    return 1.0 - min(added, 1.0) * (1.0 - np.maximum(_whole_power(mistrust, _MISTRUST_POWER),
+                                                     turned))
+
+
+def _whole_power(x, p):
+    """``x ** p`` for a whole ``p >= 1`` by repeated squaring: ``np.power`` with the scalar
+    exponent 5 took 2.0 ms for 100k float32 values here, the three products 0.09 ms."""
+    result, base = None, x
+    while p:
+        if p & 1:
+            result = base.copy() if result is None else np.multiply(result, base, out=result)
+        p >>= 1
+        if p:
+            base = base * base
+    return result
 
 
 class _FaceSpread:
     """The mean of a per-face value over each face and its edge neighbours, ``rings`` times
     (a smoothing over about that many rings of faces): (m,) -> (m,).
 
-    ``around(lo, hi)`` gives the faces of the other parts within ``rings`` rings of faces
-    lo..hi, and ``restricted`` the operator over those faces and the part's own: the value it
-    gives the own faces is the whole mesh's (a face's value after k means depends on the
+    ``around(faces)`` gives the other faces within ``rings`` rings of a part's ``faces``, and
+    ``restricted`` the operator over those and the part's own: the value it gives the own
+    faces is the whole mesh's (a face's value after k means depends on the
     faces within k rings only), so each part of a kernel spreads on its own thread with no
     exchange between them."""
 
