@@ -123,10 +123,16 @@ def vertex_components(n, F):
 
 
 def unique_edges(F):
-    """Undirected edges of the faces, each once, (k, 2) sorted within rows."""
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    """Undirected edges of the faces, each once, (k, 2) sorted within rows and in row order."""
+    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]).astype(np.int64)
+    if not len(e):
+        return e.reshape(0, 2)
     e.sort(axis=1)
-    return np.unique(e, axis=0)
+    # One int64 key per edge, in the rows' lexicographic order: with np.unique over rows
+    # (axis=0) this took 1.5 s for the 600k edges of a 200k-face mesh here, over keys 0.19 s.
+    n = int(e.max()) + 1
+    key = np.unique(e[:, 0] * n + e[:, 1])
+    return np.stack([key // n, key % n], axis=1)
 
 
 def face_adjacency(F):

@@ -254,13 +254,15 @@ _SLIVER_QUALITY = 0.05
 _SLIVER_CONDITION = 50.0
 
 
-def _twists(R, faces, rest, rotation_consistency, turns, reliable):
+def _twists(R, faces, rest, rotation_consistency, turns, reliable, adjacency=None):
     """``consistent_twists`` of face rotations R over the faces of ``rest``; without rotation
     consistency the principal rotation vector is the turn (``psi = 0``): the variant shown to
-    fold. Returns ``phi, psi, axes, labels``."""
+    fold. ``adjacency``: the faces' ``mesh.face_adjacency`` when the caller has it (a blend
+    binds every key over the same faces). Returns ``phi, psi, axes, labels``."""
     if rotation_consistency:
-        return consistent_twists(R, mesh.face_adjacency(faces), mesh.face_areas(rest, faces),
-                                 turns, reliable)
+        if adjacency is None:
+            adjacency = mesh.face_adjacency(faces)
+        return consistent_twists(R, adjacency, mesh.face_areas(rest, faces), turns, reliable)
     omega = so3.log_trusted(R)
     phi = np.linalg.norm(omega, axis=-1)
     axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
@@ -269,13 +271,14 @@ def _twists(R, faces, rest, rotation_consistency, turns, reliable):
 
 
 def face_twist_parameters(source, target, faces, rotation_consistency=True, turns=0,
-                          before_svd=None):
+                          before_svd=None, adjacency=None):
     """Per-face turn, remainder and stretch of the maps source -> target (two-key morph).
 
     Returns ``phi (m,)``, ``psi (m, 3)``, ``axes (m, 3)``, ``(mu (m, 3), Q (m, 3, 3))``,
-    ``labels (m,)``, ``slivers (m,)`` bool (faces whose rotation is ill-defined) with ``A_f = R_axes(phi) exp(hat psi) Q diag(exp mu) Q^T``. Without
-    rotation consistency the principal rotation vector is the turn (``psi = 0``): the variant
-    shown to fold.
+    ``labels (m,)``, ``slivers (m,)`` bool (faces whose rotation is ill-defined) with
+    ``A_f = R_axes(phi) exp(hat psi) Q diag(exp mu) Q^T``. Without rotation consistency the
+    principal rotation vector is the turn (``psi = 0``): the variant shown to fold.
+    ``adjacency``: the faces' ``mesh.face_adjacency``, when the caller has it already.
     """
     A = mesh.affine_maps(source, target, faces)
     if before_svd is not None:
@@ -285,7 +288,8 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
     reliable = ((mesh.face_quality(source, faces) >= _SLIVER_QUALITY)
                 & (mesh.face_quality(target, faces) >= _SLIVER_QUALITY)
                 & (sigma[:, -1] * _SLIVER_CONDITION > sigma[:, 0]))
-    phi, psi, axes, labels = _twists(R, faces, source, rotation_consistency, turns, reliable)
+    phi, psi, axes, labels = _twists(R, faces, source, rotation_consistency, turns, reliable,
+                                     adjacency)
     # A direction collapsed in the target has sigma 0 (or -1e-17 from rounding).
     return phi, psi, axes, (np.log(np.maximum(sigma, 1e-300)), Q), labels, ~reliable
 
@@ -620,30 +624,33 @@ class _FrameKernel(_PartedKernel):
 # turn (whole turns, which the linear sum cannot follow; a lower bound let the spurious turns
 # of the rig's sliver faces in: 12 of 14 hard pairs failed with 90 deg, 2 with 180 deg).
 # The mistrust of G is 0 within 3 % of the band (``_TRUST``) and 1 past 13 %
-# (``_TRUST_NONE``), then spread over the face graph (the mean over each face and its
-# neighbours, ``_SPREAD_RINGS`` times) and raised to ``_MISTRUST_POWER``: a share that jumps
-# from one face to the next puts maps of the two kinds side by side, and that seam was where
-# the blends tore; the power keeps the linear sum wherever mistrust is only scattered, and
+# (``_TRUST_NONE``), then spread over the mesh (``_FaceSpread``: means over the vertices'
+# edge neighbours, ``_SPREAD_ROUNDS`` times) and raised to ``_MISTRUST_POWER``: a share that
+# jumps from one face to the next puts maps of the two kinds side by side, and that seam was
+# where the blends tore; the power keeps the linear sum wherever mistrust is only scattered, and
 # a region untrusted throughout keeps the full rotation-aware map (the rigid 130 deg turn).
 # Measured on the ICT facial rig, all 351 pairs of its mouth and jaw shapes at weights (1, 1),
 # against the goal (at most 10 edges over 50 % outside the band of the inputs and the linear
 # sum, at most 0.5 % over 10 %): 61 pairs failed it with the rotation-aware map alone (worst
 # 127 edges, jawForward + jawOpen); 9 with the mistrust per face, unspread (worst 52,
-# mouthClose + mouthShrugLower); none with the spread (worst 8, the same pair, 0.20 %).
-# Variants on its 16 hardest pairs (pairs over the goal / worst count): ramp to 0.87 and 5
-# rings, power 1: 3 / 40; power 3, 8 rings: 1 / 18; 12 rings, power 5: 0 / 8 (these
-# constants); a wider ramp (to 0.7) passes too but leaves the rigid turn 4 % short.
+# mouthClose + mouthShrugLower); none with the spread (worst 6, the same pair, 0.15 %).
+# Variants on its 16 hardest pairs (pairs over the goal / worst count), with 5 to 12 rounds of
+# face-neighbour means (the first spread, about 2.5 times slower than 4 vertex rounds):
+# ramp to 0.87 and 5 face rounds, power 1: 3 / 40; power 3, 8 face rounds: 1 / 18; 12 face
+# rounds, power 5: 0 / 8; 3 to 5 vertex rounds, power 5: 0 / 6 (4 rounds and power 5 are
+# these constants); a wider ramp (to 0.7) passes too but leaves the rigid turn 4 % short.
 # The share is the weight added on top of the strongest key (the sum of the others, up to 1):
 # one key alone, at any weight, keeps the rotation-aware map everywhere, so the one-key blend
 # stays the two-key morph. Each part of the kernel spreads the mistrust over its own faces
 # and the other part's within reach, on its own thread (``_FaceSpread.restricted``; the parts
 # are halves in space, ``_halves_in_space``). On the 100k-vertex benchmark blend with two keys
-# on, a frame takes 56.7 ms against 49.4 before the work on issue 10 (e015009: no check of
-# the linear sum; medians of 21, interleaved in one quiet run; CPU time 92.8 against 79.3 ms);
-# one key on, 31.8 against 45.6 ms.
+# on, a frame takes 72.1 ms against 68.8 before the work on issue 10 (e015009: no check of
+# the linear sum) and 80.0 with 12 rounds of face-neighbour means (medians of 21, interleaved
+# in one run on a slow afternoon; CPU time 120.8, 116.8 and 135.4 ms); one key on, 42.4
+# against 65.6 ms.
 _TRUST = 0.97
 _TRUST_NONE = 0.87
-_SPREAD_RINGS = 12
+_SPREAD_ROUNDS = 4
 _MISTRUST_POWER = 5
 _TURN_FROM, _TURN_FULL = np.radians(180.0), np.radians(270.0)
 
@@ -716,49 +723,73 @@ def _whole_power(x, p):
 
 
 class _FaceSpread:
-    """The mean of a per-face value over each face and its edge neighbours, ``rings`` times
-    (a smoothing over about that many rings of faces): (m,) -> (m,).
+    """A smoothing of a per-face value over the mesh, (m,) -> (m,): the mean over the faces
+    at each vertex, then ``rounds`` means over each vertex and its edge neighbours, then the
+    mean of each face's three corners.
 
-    ``around(faces)`` gives the other faces within ``rings`` rings of a part's ``faces``, and
-    ``restricted`` the operator over those and the part's own: the value it gives the own
-    faces is the whole mesh's (a face's value after k means depends on the
-    faces within k rings only), so each part of a kernel spreads on its own thread with no
+    On a vertex the mean gathers about six neighbours a step where a face has three, so a
+    step reaches about two rings of faces and 4 steps smooth about as much as 12 rounds of
+    face-neighbour means (the previous rule) at 0.37 of the cost: 7.9 against 21.1 ms for
+    200k float32 values on one thread here. Measured on the ICT facial rig, all 351 pairs of
+    its mouth and jaw shapes at (1, 1): 0 pairs over the goal, worst 6 edges over 50 % and
+    0.15 % over 10 % (12 face rounds: worst 8, 0.20 %; 3 vertex rounds: worst 6, 0.18 %).
+
+    ``around(faces)`` gives the other faces that reach a part's ``faces`` (an index array),
+    and ``restricted`` the operator over those and the part's own: the value it gives the
+    own faces is the whole mesh's (a vertex's value after k means depends on the vertices
+    within k rings only), so each part of a kernel spreads on its own thread with no
     exchange between them."""
 
-    def __init__(self, faces, rings=_SPREAD_RINGS, dtype=np.float64):
+    def __init__(self, faces, rounds=None, dtype=np.float64):
+        faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
         m = len(faces)
-        pairs = mesh.face_adjacency(faces) if m else np.zeros((0, 2), dtype=np.int64)
-        rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(m)])
-        cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(m)])
-        count = np.bincount(rows, minlength=m).astype(np.float64)
+        n = int(faces.max()) + 1 if m else 0
+        self.faces, self.rounds = faces, _SPREAD_ROUNDS if rounds is None else rounds
+        face = np.repeat(np.arange(m), 3)
+        corner = faces.ravel()
+        at = np.bincount(corner, minlength=n).astype(np.float64)  # faces at each vertex
+        self._gather = sp.csr_matrix(((1.0 / at[corner]).astype(dtype), (corner, face)),
+                                     shape=(n, m))
+        self._corners = sp.csr_matrix((np.full(3 * m, 1.0 / 3.0, dtype=dtype),
+                                       (face, corner)), shape=(m, n))
+        edges = mesh.unique_edges(faces) if m else np.zeros((0, 2), dtype=np.int64)
+        rows = np.concatenate([edges[:, 0], edges[:, 1], np.arange(n)])
+        cols = np.concatenate([edges[:, 1], edges[:, 0], np.arange(n)])
+        count = np.bincount(rows, minlength=n).astype(np.float64)
         self._mean = sp.csr_matrix(((1.0 / count[rows]).astype(dtype), (rows, cols)),
-                                   shape=(m, m))
-        self.rings = rings
+                                   shape=(n, n))
 
     def __call__(self, x):
-        return self._apply(self._mean, x)
+        return self._apply(self._gather, self._mean, self._corners, x)
 
-    def _apply(self, mean, x):
-        for _ in range(self.rings):
-            x = mean @ x
-        return x
+    def _apply(self, gather, mean, corners, x):
+        y = gather @ x
+        for _ in range(self.rounds):
+            y = mean @ y
+        return corners @ y
 
     def around(self, faces):
-        """Indices of the faces other than ``faces`` (an index array) within ``rings`` rings
-        of them."""
+        """Indices of the faces other than ``faces`` (an index array) whose values reach
+        them: those with a corner within ``rounds`` rings of their corners."""
         reach = np.zeros(self._mean.shape[0], dtype=np.float32)
-        reach[faces] = 1.0
+        reach[self.faces[faces].ravel()] = 1.0
         pattern = self._mean.astype(bool).astype(np.float32)
-        for _ in range(self.rings):
+        for _ in range(self.rounds):
             reach = np.minimum(pattern @ reach, 1.0)
-        reach[faces] = 0.0
-        return np.flatnonzero(reach)
+        hit = reach[self.faces].max(axis=1) > 0.0
+        hit[faces] = False
+        return np.flatnonzero(hit)
 
     def restricted(self, faces, ghost):
-        """``spread(x)`` for ``faces`` from ``x`` over them and then ``ghost``."""
+        """``spread(x)`` for ``faces`` from ``x`` over them and then ``ghost``: the vertices
+        of the ghost's outer rim miss faces and neighbours, and their error moves one ring a
+        round, so it never reaches the corners of ``faces``."""
         idx = np.concatenate([faces, ghost])
-        mean = self._mean[idx][:, idx].tocsr()
-        return lambda x: self._apply(mean, x)[: len(faces)]
+        verts = np.unique(self.faces[idx].ravel())
+        gather = self._gather[verts][:, idx].tocsr()
+        mean = self._mean[verts][:, verts].tocsr()
+        corners = self._corners[faces][:, verts].tocsr()
+        return lambda x: self._apply(gather, mean, corners, x)
 
 
 def _halves_in_space(vertices, faces):
@@ -1047,7 +1078,8 @@ def _depths(parents):
     return depth
 
 
-def _correction_parameters(basis, parent, key, faces, rotation_consistency, turn, remainder):
+def _correction_parameters(basis, parent, key, faces, rotation_consistency, turn, remainder,
+                           adjacency=None):
     """Turn, remainder and stretch increment of a key made on its ``parent``'s shape.
 
     The key is a correction composed on top of the parent's map: with both at weight 1 each
@@ -1066,7 +1098,7 @@ def _correction_parameters(basis, parent, key, faces, rotation_consistency, turn
                 & (mesh.face_quality(key, faces) >= _SLIVER_QUALITY)
                 & (sigma_p[:, -1] * _SLIVER_CONDITION > sigma_p[:, 0])
                 & (sigma_k[:, -1] * _SLIVER_CONDITION > sigma_k[:, 0]))
-    phi, psi, axes, _ = _twists(R, faces, basis, rotation_consistency, 0, reliable)
+    phi, psi, axes, _ = _twists(R, faces, basis, rotation_consistency, 0, reliable, adjacency)
 
     def stretch(sigma, V):
         return (V * sigma[:, None, :]) @ np.swapaxes(V, -1, -2)
@@ -1095,19 +1127,21 @@ class BlendPlan:
         position = np.empty_like(self._order)
         position[self._order] = np.arange(len(keys))
         chains = {}  # internal index of a parent -> its chain's turns and remainders
+        adjacency = mesh.face_adjacency(kept) if rotation_consistency else None
         for i, k in enumerate(self._order):
             j = parents[k]
             if j < 0:
                 p_, s_, a_, (mu, Q), _, _ = face_twist_parameters(
                     basis, keys[k], kept, rotation_consistency,
-                    before_svd=start if i == 0 else None)
+                    before_svd=start if i == 0 else None, adjacency=adjacency)
                 d_ = (Q * np.exp(mu)[:, None, :]) @ np.swapaxes(Q, -1, -2) - np.eye(3)
             else:
                 if i == 0:
                     start()
                 turn, remainder = chains[int(position[j])]
                 p_, s_, a_, d_ = _correction_parameters(basis, keys[j], keys[k], kept,
-                                                        rotation_consistency, turn, remainder)
+                                                        rotation_consistency, turn, remainder,
+                                                        adjacency)
             if np.any(parents == k):
                 own = so3.exp(p_[:, None] * a_)
                 chains[i] = (own, s_) if j < 0 else (turn @ own, remainder + s_)
@@ -1133,6 +1167,7 @@ class BlendPlan:
         self._kernel = _BlendKernel(self._rebuild.field, self._phi, self._axes, self._psi,
                                     self._dS, lin, self._band, self._turns, self._gram,
                                     self._corrections, _halves_in_space(basis, kept))
+        self._spread = None  # face_maps' float64 spread of the mistrust
         self._c_basis = self._rebuild.barycenters(basis)
         self._c_keys = np.stack([self._rebuild.barycenters(k) for k in shown])
         self._rebuild.solver.wait()
@@ -1211,8 +1246,9 @@ class BlendPlan:
         h = self._rebuild.field.corner_gradients
         nz = np.flatnonzero(w)
         Sh = np.einsum("mcd,jdm->cjm", S, h)
-        spread = _FaceSpread(kept)
-        mistrust = spread(_mistrust(np.einsum("mcd,jdm->cjm", G, h), Sh, self._gram,
+        if self._spread is None:  # made on the first call, kept for the next
+            self._spread = _FaceSpread(kept)
+        mistrust = self._spread(_mistrust(np.einsum("mcd,jdm->cjm", G, h), Sh, self._gram,
                                     self._band[:, nz]))
         alpha = _turned_share(added, mistrust, self._turns[nz])
         return G + alpha[:, None, None] * (turned - G)

@@ -141,3 +141,17 @@ def test_public_functions_use_libigl_exactly_when_it_imports(rng):
     close(mesh.cotangent_laplacian(V, F), mesh._cotangent_laplacian(V, F))
     close(mesh.gradient(V, F), mesh._gradient(V, F))
     close(mesh.voronoi_mass(V, F), mesh._voronoi_mass(V, F))
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.int64])
+def test_unique_edges_lists_each_edge_once_in_row_order(rng, dtype):
+    """``unique_edges`` keys each edge by one integer (row-wise ``np.unique`` was 8 times
+    slower at 200k faces); the list must stay the rows' lexicographic order that callers
+    index by (``edge_band_excess``), for faces of either integer type."""
+    F = rng.integers(0, 5000, size=(20000, 3)).astype(dtype)
+    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    expected = np.unique(e.astype(np.int64), axis=0)
+    got = mesh.unique_edges(F)
+    assert got.dtype == np.int64
+    np.testing.assert_array_equal(got, expected)
+    assert mesh.unique_edges(np.zeros((0, 3), dtype=dtype)).shape == (0, 2)

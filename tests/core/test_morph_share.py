@@ -30,8 +30,9 @@ def test_spread_mistrust_is_smooth_across_edges():
     spread = morph._FaceSpread(F)(mistrust)
     pairs = mesh.face_adjacency(F)
     jump = np.abs(spread[pairs[:, 0]] - spread[pairs[:, 1]]).max()
-    # 12 rings of neighbour means over a disc 5 cells wide: measured 0.185 across an edge
-    # (1.0 before the spread); the bound leaves room for other triangulations of the sheet.
+    # 4 rounds of vertex means over a disc 5 cells wide: measured 0.151 across an edge (1.0
+    # before the spread; 0.185 with 12 rounds of face-neighbour means, the first spread); the
+    # bound leaves room for other triangulations of the sheet.
     assert jump <= 0.25, jump
     assert spread.max() <= 1.0 + 1e-12 and spread.min() >= 0.0
 
@@ -43,7 +44,9 @@ def test_spread_keeps_a_uniform_mistrust_and_leaves_far_faces_alone():
     centroids = V[F].mean(axis=1)
     corner = (centroids[:, 0] < 0.3) & (centroids[:, 1] < 0.3)
     spread = morph._FaceSpread(F)(corner.astype(np.float64))
-    far = np.linalg.norm(centroids[:, :2] - 4.0, axis=1) < 1.0  # far beyond 12 rings
+    # The spread reaches 4 vertex rings past the corner's faces (to 0.77 of the 4 units
+    # across, measured): the far corner lies well beyond.
+    far = np.linalg.norm(centroids[:, :2] - 4.0, axis=1) < 1.0
     assert far.sum() > 100
     assert np.all(spread[far] == 0.0)
 
@@ -62,7 +65,7 @@ def test_share_is_full_where_the_linear_sum_is_untrusted_and_follows_added_weigh
 
 def test_a_part_spreads_over_its_faces_and_those_within_reach_as_the_whole_mesh_does(rng):
     """Each part of a large blend spreads the mistrust on its own thread, over its faces and
-    the other part's faces within ``rings`` rings (``_FaceSpread.around``): its own faces
+    the other part's faces within reach (``_FaceSpread.around``): its own faces
     get the whole mesh's values, for any split of the faces."""
     V, F = sheet()
     spread = morph._FaceSpread(F)
@@ -75,7 +78,7 @@ def test_a_part_spreads_over_its_faces_and_those_within_reach_as_the_whole_mesh_
         local = spread.restricted(own, ghost)(np.concatenate([x[own], x[ghost]]))
         np.testing.assert_allclose(local, whole[own], rtol=0, atol=1e-14)
     # Split in space, a half of the sheet reaches only a band of the other half: measured
-    # 15 % of the faces (12 rings of the 80 across), against all of them for a split that
-    # interleaves the faces.
+    # 12.5 % of the faces (5 vertex rings of the 40 across), against all of them for a split
+    # that interleaves the faces.
     assert max(len(spread.around(h)) for h in halves) <= 0.2 * len(F)
     assert len(spread.around(np.arange(0, len(F), 2))) == len(F) // 2
