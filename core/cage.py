@@ -97,8 +97,7 @@ _ON_CAGE_OFFSET = 1e-9
 _FALLBACK_SHARE = 0.05
 # A deformed face whose area shrank below this fraction of its rest area has collapsed.
 _COLLAPSE = 1e-10
-# Points per block of the per-point exponentials (cache-sized; one thread: the many small
-# array operations gain nothing from threads).
+# Points per block of a log-exp frame (cache-sized), the blocks shared out among the threads.
 _POINT_BLOCK = 16384
 # Log-exp weights are stored sparse (CSR: 12 bytes a nonzero against 8 dense) below this
 # fraction of nonzero entries. They stay float64: float32 weights put ~6e-8 relative noise
@@ -336,14 +335,14 @@ def _localise(shares, cutoff):
     return w
 
 
-def _logexp_points(blended, center, x, origin, strengths, out):
+def _logexp_points(blended, inv_total, center, x, origin, strengths, out):
     """Deformed points from blended parameters: one block of points.
 
-    blended : (k, m) rows [omega (3), Y (xx yy zz xy xz yz), b (3), total, fields...]
+    blended : (k, m) rows [omega (3), Y (xx yy zz xy xz yz), b (3), fields...]
+    inv_total : (m,) one over each point's total weight (the weights' row sums)
     center : (12,) float64 parameter centre; x : (3, m) rest points about the origin
     strengths : (rotation, scale, stretch), each a float or the index of its row
     """
-    inv_total = 1.0 / blended[12]
 
     def row(k):
         return blended[k] * inv_total
@@ -551,7 +550,8 @@ class LogExpPlan(CagePlan):
 
     def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
                  face_weights, fallback_weights, apex_weights, defaults):
-        """face_weights: CSR row blocks or a dense (n, nf) array (``_store_face_weights``);
+        """face_weights: (start, CSR rows) blocks or a dense (n, nf) array
+        (``_stored_face_weights``);
         fallback_weights: (n, nv) mean value weights for points near unusable faces;
         apex_weights: (nf, nv) mean value weights of each face's apex (a point just behind
         it);
@@ -559,6 +559,14 @@ class LogExpPlan(CagePlan):
         super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
         V, F = cage_vertices, cage_faces
         self._face_weights = face_weights
+        # The frame's blocks of points: (first point, its weight rows), CSR or dense views.
+        self._weight_blocks = (face_weights if not isinstance(face_weights, np.ndarray) else
+                               [(s, face_weights[s:e]) for s, e in
+                                _point_blocks(len(face_weights), thread_count())])
+        # The weights' row sums (1 up to rounding where they were normalised), once: the
+        # frame's product then has one column fewer.
+        self._inv_total = 1.0 / np.concatenate(
+            [np.asarray(W.sum(axis=1)).ravel() for _, W in self._weight_blocks])
         self._fallback_weights = fallback_weights
         self._apex_weights = apex_weights
         self._defaults = dict(defaults)
@@ -586,24 +594,6 @@ class LogExpPlan(CagePlan):
 
     def reset_tracking(self):
         self._previous_logs = np.zeros_like(self._previous_logs)
-
-    def _blend(self, M):
-        """``(W @ M)^T`` (k, n) for the log-exp face weights W (dense, or CSR row blocks)."""
-        W = self._face_weights
-        if isinstance(W, np.ndarray):
-            return np.ascontiguousarray((W @ M).T)
-        out = np.empty((M.shape[1], self.n_points))
-
-        def work(part):
-            start, block = part
-            out[:, start:start + block.shape[0]] = (block @ M).T
-
-        if len(W) == 1:
-            work(W[0])
-        else:
-            # scipy's sparse product is single-threaded but releases the GIL.
-            list(thread_pool().map(work, W))
-        return out
 
     def _strength(self, name, value):
         if value is None:
@@ -695,34 +685,47 @@ class LogExpPlan(CagePlan):
         centred = params - center
         centred[~usable] = 0.0
         # One product blends everything: the centred parameters (centring keeps rounding
-        # relative to their spread), the weight totals, per-face strengths, the inverted
-        # share.
+        # relative to their spread), per-face strengths, the inverted share (the weight
+        # totals are the rows' sums, kept from the bind).
         extra = []
         strength_rows = []
         for value, field in ((rot, rot_f), (sca, sca_f), (stre, stre_f)):
             if field is None:
                 strength_rows.append(value)
             else:
-                strength_rows.append(13 + len(extra))
+                strength_rows.append(12 + len(extra))
                 extra.append(value * field)
         bad_row = None
         if not np.all(usable):
-            bad_row = 13 + len(extra)
+            bad_row = 12 + len(extra)
             extra.append((~usable).astype(np.float64))
-        M = np.concatenate([centred, np.ones((nf, 1))] + [f[:, None] for f in extra], axis=1)
-        blended = self._blend(M)
+        M = np.concatenate([centred] + [f[:, None] for f in extra], axis=1)
 
         n = self.n_points
         result = np.empty((n, 3))
+        share = np.empty(n) if bad_row is not None else None
 
-        def work(s, e):
-            _logexp_points(blended[:, s:e], center, self._rest_local[:, s:e], self._origin,
-                           strength_rows, result[s:e])
+        def work(blocks):
+            # Each block of points blends its parameters (``W @ M``, (k, points)) and
+            # exponentiates them while they are in cache: 82 against 105 ms a frame at 100k
+            # points here, with the product on two threads and then the points on one.
+            for start, W in blocks:
+                stop = start + W.shape[0]
+                blended = np.ascontiguousarray((W @ M).T)
+                inv_total = self._inv_total[start:stop]
+                _logexp_points(blended, inv_total, center, self._rest_local[:, start:stop],
+                               self._origin, strength_rows, result[start:stop])
+                if share is not None:
+                    share[start:stop] = blended[bad_row] * inv_total
 
-        map_chunks(work, n, _POINT_BLOCK, 1, None)
+        workers = max(1, min(thread_count(), len(self._weight_blocks)))
+        if workers == 1:
+            work(self._weight_blocks)
+        else:  # scipy's sparse product and numpy's loops release the GIL
+            list(thread_pool().map(work, [self._weight_blocks[i::workers]
+                                          for i in range(workers)]))
 
         if bad_row is not None:
-            share = blended[bad_row] / blended[12]
             blend = _smoothstep(share / _FALLBACK_SHARE)
             hit = np.flatnonzero(blend > 0)
             bad_faces = int(np.count_nonzero(~usable))
@@ -906,20 +909,29 @@ def outside_warning(method, n_outside, n):
             "the cage (or make one with Make Cage) to enclose them")
 
 
+def _point_blocks(n, workers):
+    """(start, stop) blocks of ``range(n)`` for a frame: about ``_POINT_BLOCK`` points each,
+    as many for every worker."""
+    workers = max(1, workers)
+    count = workers * max(1, -(-n // (workers * _POINT_BLOCK)))
+    size = max(1, -(-n // count))
+    return [(s, min(s + size, n)) for s in range(0, n, size)]
+
+
 def _stored_face_weights(blocks, workers):
-    """The log-exp weights as CSR row blocks (one per thread of the frame product) when
-    sparse enough, else as one dense array. ``blocks``: the per-chunk CSR blocks in order."""
+    """The log-exp weights as (first point, CSR rows) blocks of about ``_POINT_BLOCK`` points
+    each (``_point_blocks``) when sparse enough, else as one dense array. ``blocks``: the
+    per-chunk CSR blocks in order."""
     n = sum(b.shape[0] for b in blocks)
     nf = blocks[0].shape[1]
     if sum(b.nnz for b in blocks) > _SPARSE_DENSITY * n * nf:
         return np.concatenate([b.toarray() for b in blocks])
-    groups, start, rows = [], 0, 0
-    target = -(-n // max(1, thread_count() if workers is None else workers))
-    current = []
+    ends = [e for _, e in _point_blocks(n, thread_count() if workers is None else workers)]
+    groups, start, rows, current = [], 0, 0, []
     for b in blocks:
         current.append(b)
         rows += b.shape[0]
-        if rows >= target:
+        if start + rows >= ends[min(len(groups), len(ends) - 1)]:
             groups.append((start, current))
             start, rows, current = start + rows, 0, []
     if current:

@@ -108,3 +108,29 @@ def test_frames_over_several_column_blocks(rng, method):
     V = bend(CAGE_V, 1.0)
     assert rel_err(b.evaluate(V), float64_frame(b, V)) <= FLOAT32_RTOL
     assert rel_err(float64_frame(b, CAGE_V), points) <= 1e-13
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_logexp_frames_over_several_point_blocks(rng, monkeypatch, workers):
+    """A log-exp frame blends and exponentiates the points block by block, the blocks shared
+    out among the threads. Each point's result depends on its own weights only, so every
+    point of a many-block binding must get what a binding of that point alone gives, with
+    per-face strengths and with faces turned inside out (the mean value fallback), to
+    rounding: a point given a neighbour's weights or total would be off by the distance
+    between them."""
+    monkeypatch.setattr(cage, "_POINT_BLOCK", 400)
+    monkeypatch.setattr(cage, "thread_count", lambda: workers)
+    points = rng.uniform(-0.4, 0.4, size=(2300, 3))
+    b = cage.bind(points, CAGE_V, CAGE_F, "logexp", chunk_size=300)
+    assert len(b._weight_blocks) >= 5
+    few = rng.choice(len(points), size=40, replace=False)
+    alone = cage.bind(points[few], CAGE_V, CAGE_F, "logexp")
+    stretch = rng.uniform(0.0, 1.5, size=len(CAGE_F))
+    inverted = CAGE_V.copy()
+    k = np.argmin(np.linalg.norm(inverted - [0.5, 0.45, 1.1], axis=1))
+    inverted[k] = [0.5, 0.45, -1.5]  # its faces turn inside out
+    for V, strengths in ((bend(CAGE_V), {}), (bend(CAGE_V), {"stretch": stretch}),
+                         (inverted, {})):
+        whole = b.evaluate(V, **strengths)
+        assert rel_err(whole[few], alone.evaluate(V, **strengths)) <= 1e-12
+    assert b.last_warnings  # the inverted pose went through the fallback
