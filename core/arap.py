@@ -67,26 +67,35 @@ class LocalGlobal:
         else:
             rows = cols = np.zeros(0, dtype=np.int64)
             vals = np.zeros(0)
-        self._K = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * n))
+        K = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * n))
         # M_v[c, d] = sum_{f ni v} a_f J_f[c, d] with J_f = sum_k (x_{f_k} - x_{f_2}) grad(phi_k)^T
         # is the transpose of the same sums: C = 3 K^T, (3n, n), rows d * n + v.
-        self._C = (3.0 * self._K.T).tocsr()
+        self._K = K
+        self._C = (3.0 * K.T).tocsr()
         self.n = n
 
     def covariances(self, X, dtype=np.float64):
         """``M_v = sum_{f ni v} a_f J_f`` for positions X (n, 3): (3, 3, n), entry [c, d], in
         ``dtype`` (summed in float64; float32 for a live step's rotations)."""
-        stacked = self._C @ X  # (3n, 3): row d * n + v, column c
+        # One product per coordinate c, straight into its rows: a product with one vector
+        # runs at the speed of memory; with the three columns and the transpose after it this
+        # took 10.9 ms against 9.3 at 100k vertices here. The parts of the vertices on two
+        # threads were slower still (a live update 57.8 against 50.1 ms on one).
         out = np.empty((3, 3, self.n), dtype=dtype)
-        out[...] = np.transpose(stacked.reshape(3, self.n, 3), (2, 0, 1))
+        for c in range(3):
+            out[c] = (self._C @ np.ascontiguousarray(X[:, c])).reshape(3, self.n)
         return out
 
     def right_hand_side(self, R):
         """``G^T M T`` (n, 3) float64 for vertex rotations R (3, 3, n) (float64 or float32),
         ``T_f`` the mean over corners."""
-        stacked = np.empty((3, self.n, 3))  # row d * n + u, column c
-        stacked[...] = np.transpose(R, (1, 2, 0))
-        return self._K @ stacked.reshape(3 * self.n, 3)
+        # R[c] flattened is row c of every vertex's rotation, in K's column order d * n + u:
+        # no transpose (11.3 ms against 9.2 at 100k vertices, as for ``covariances``).
+        flat = np.ascontiguousarray(R, dtype=np.float64).reshape(3, 3 * self.n)
+        out = np.empty((self.n, 3))
+        for c in range(3):
+            out[:, c] = self._K @ flat[c]
+        return out
 
     def energy(self, laplacian, X, M, R):
         """The ARAP energy ``sum_f a_f / 3 sum_{v in f} |J_f - R_v P_f|^2`` less its constant
