@@ -42,11 +42,24 @@ ORDERS = (1, 2)
 # no vertex moved by more than this fraction of the rest mesh's size in the last iteration.
 # The size is twice the largest distance from the centroid: the bounding-box diagonal for a
 # box, but unchanged by a rotation, so a turned copy of a mesh stops at the same iteration.
-# (Measured on the ../shared/data creatures: from about 30 iterations on, median stretch and
-# volume stay within a few percent of libigl's ARAP after 30 iterations.)
+# The local steps of an iteration from the log-exp solution (a final solve, or a live update
+# that starts again) each take ``ROTATION_STEPS`` steps of the rotation update
+# (``arap.improve_rotations``; a warm live update's take one, over a drag they add up): with
+# one, the rotations lag behind the positions and the iteration crawls. Measured on the
+# ../shared/data lion, head turned 90 deg: median stretch after 100 / 200 / 400 iterations
+# 0.0051 / 0.0042 / 0.0017 with one step, 0.00076 / 0.00004 / 0.00002 with three (libigl's
+# ARAP after 30 iterations: 0.00115).
+# With three steps and this tolerance, over the issue-12 head edits of the cat, lion and
+# horse: median stretch 0.24-1.32 times libigl's (one step and 1e-4: up to 3.7 times, the
+# lion's and the horse's turned heads over the 1.5 goal), in 21-188 iterations. A 720 deg
+# twist of a bar then narrows to 0.892 of its cross-section, ARAP's own answer (libigl's
+# ARAP started from it stays at 0.893 after 500 iterations); 0.905 with one step and 1e-4
+# came from stopping after 2 iterations. The 100k-vertex benchmark bar bent 60 deg: 47
+# iterations, 8.1 s, median stretch 0.054 (12 iterations, 2.6 s, 0.068 before).
 LIVE_ITERATIONS = 4
-TOLERANCE = 1e-4
+TOLERANCE = 3e-5
 MAX_ITERATIONS = 200
+ROTATION_STEPS = 3
 # A live update continues from the last ARAP solve (a few more iterations of it) when every
 # handle turned by at most WARM_TURN radians and moved by at most WARM_REACH times the mesh's
 # size since; otherwise it starts again from the log-exp solution. Per viewport update a
@@ -411,14 +424,14 @@ class PoissonPlan:
         image = None  # G(x) of the last accepted point
         while done < limit:
             M = system.covariances(x)
-            R_x = arap.improve_rotations(M, R)
+            R_x = arap.improve_rotations(M, R, ROTATION_STEPS)
             energy = system.energy(laplacian, x, M, R_x)
             if energy > best and image is not None:
                 # The mixed point is worse: take the plain step from the last accepted point.
                 mixer.reset()
                 x = image
                 M = system.covariances(x)
-                R_x = arap.improve_rotations(M, R)
+                R_x = arap.improve_rotations(M, R, ROTATION_STEPS)
                 energy = system.energy(laplacian, x, M, R_x)
             best, R = energy, R_x
             image = self._solver.solve(system.right_hand_side(R), values, overwrite_rhs=True)
