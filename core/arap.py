@@ -72,29 +72,44 @@ class LocalGlobal:
         # is the transpose of the same sums: C = 3 K^T, (3n, n), rows d * n + v.
         self._K = K
         self._C = (3.0 * K.T).tocsr()
+        self._single = None  # float32 copies of K's and C's values, for live steps
         self.n = n
 
+    def _matrices(self, dtype):
+        """(K, C) with values in ``dtype``: float32 ones share the float64 ones' indices."""
+        if dtype != np.float32:
+            return self._K, self._C
+        if self._single is None:
+            self._single = tuple(
+                sp.csr_matrix((A.data.astype(np.float32), A.indices, A.indptr), shape=A.shape)
+                for A in (self._K, self._C))
+        return self._single
+
     def covariances(self, X, dtype=np.float64):
-        """``M_v = sum_{f ni v} a_f J_f`` for positions X (n, 3): (3, 3, n), entry [c, d], in
-        ``dtype`` (summed in float64; float32 for a live step's rotations)."""
+        """``M_v = sum_{f ni v} a_f J_f`` for positions X (n, 3): (3, 3, n), entry [c, d],
+        summed in ``dtype`` (float32 for a live step's rotations: ~1e-7 of the entries)."""
         # One product per coordinate c, straight into its rows: a product with one vector
         # runs at the speed of memory; with the three columns and the transpose after it this
         # took 10.9 ms against 9.3 at 100k vertices here. The parts of the vertices on two
         # threads were slower still (a live update 57.8 against 50.1 ms on one).
+        C = self._matrices(dtype)[1]
         out = np.empty((3, 3, self.n), dtype=dtype)
         for c in range(3):
-            out[c] = (self._C @ np.ascontiguousarray(X[:, c])).reshape(3, self.n)
+            out[c] = (C @ np.ascontiguousarray(X[:, c], dtype=dtype)).reshape(3, self.n)
         return out
 
-    def right_hand_side(self, R):
-        """``G^T M T`` (n, 3) float64 for vertex rotations R (3, 3, n) (float64 or float32),
-        ``T_f`` the mean over corners."""
+    def right_hand_side(self, R, dtype=np.float64):
+        """``G^T M T`` (n, 3) for vertex rotations R (3, 3, n), ``T_f`` the mean over corners,
+        summed in ``dtype``: float32 for a live step (measured 1.4e-7 of the largest entry,
+        1e-8 of the mesh's size in the positions solved from it, at 100k vertices; the
+        product 5.5 against 7.6 ms with the conversion of float32 rotations)."""
         # R[c] flattened is row c of every vertex's rotation, in K's column order d * n + u:
         # no transpose (11.3 ms against 9.2 at 100k vertices, as for ``covariances``).
-        flat = np.ascontiguousarray(R, dtype=np.float64).reshape(3, 3 * self.n)
-        out = np.empty((self.n, 3))
+        K = self._matrices(dtype)[0]
+        flat = np.ascontiguousarray(R, dtype=dtype).reshape(3, 3 * self.n)
+        out = np.empty((self.n, 3), dtype=dtype)
         for c in range(3):
-            out[:, c] = self._K @ flat[c]
+            out[:, c] = K @ flat[c]
         return out
 
     def energy(self, laplacian, X, M, R):

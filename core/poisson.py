@@ -473,14 +473,16 @@ class PoissonPlan:
         on the branch they were on)."""
         system = self._system()
         R, last_omega = self._state[:2]
-        # The rotations in float32 (the local step is per-vertex arithmetic, half the memory
-        # traffic); the sparse products and the solve stay in float64.
+        # The rotations and the sparse products in float32 (half the memory traffic; one step
+        # lands within ~1e-8 of the mesh's size of a float64 step, and 80 updates of a drag
+        # of the benchmark bar within 4e-5, both iterations on their way to one solution);
+        # the solve stays in float64. A warm update at 100k took 40.1 against 44.5 ms.
         R = R.astype(np.float32, copy=False)
         turn = (self.weights @ (omega - last_omega)).astype(np.float32)
         if np.any(turn):
             R = arap.turned(turn.T, R)
         for _ in range(iterations):
-            x = self._solver.solve(system.right_hand_side(R), values, overwrite_rhs=True)
+            x = self._solver.solve(system.right_hand_side(R, np.float32), values)
             R = arap.improve_rotations(system.covariances(x, np.float32), R)
         self.iterations, self.converged = iterations, True
         self._rotations, self._rotation_logs = R, omega
