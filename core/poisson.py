@@ -54,8 +54,9 @@ ORDERS = (1, 2)
 # lion's and the horse's turned heads over the 1.5 goal), in 21-188 iterations. A 720 deg
 # twist of a bar then narrows to 0.892 of its cross-section, ARAP's own answer (libigl's
 # ARAP started from it stays at 0.893 after 500 iterations); 0.905 with one step and 1e-4
-# came from stopping after 2 iterations. The 100k-vertex benchmark bar bent 60 deg: 47
-# iterations, 8.1 s, median stretch 0.054 (12 iterations, 2.6 s, 0.068 before).
+# came from stopping after 2 iterations. The 100k-vertex benchmark bar bent 60 deg: 33-47
+# iterations, 3.1-5.1 s, median stretch 0.054-0.058 (before: 12-15 iterations, 1.0-1.7 s,
+# 0.068-0.069; two solves each, interleaved).
 LIVE_ITERATIONS = 4
 TOLERANCE = 3e-5
 MAX_ITERATIONS = 200
