@@ -752,7 +752,7 @@ class _FaceSpread:
                                      shape=(n, m))
         self._corners = sp.csr_matrix((np.full(3 * m, 1.0 / 3.0, dtype=dtype),
                                        (face, corner)), shape=(m, n))
-        edges = mesh.unique_edges(faces) if m else np.zeros((0, 2), dtype=np.int64)
+        edges = mesh.unique_edges(faces)  # (0, 2) for no faces
         rows = np.concatenate([edges[:, 0], edges[:, 1], np.arange(n)])
         cols = np.concatenate([edges[:, 1], edges[:, 0], np.arange(n)])
         count = np.bincount(rows, minlength=n).astype(np.float64)
@@ -1249,7 +1249,7 @@ class BlendPlan:
         if self._spread is None:  # made on the first call, kept for the next
             self._spread = _FaceSpread(kept)
         mistrust = self._spread(_mistrust(np.einsum("mcd,jdm->cjm", G, h), Sh, self._gram,
-                                    self._band[:, nz]))
+                                          self._band[:, nz]))
         alpha = _turned_share(added, mistrust, self._turns[nz])
         return G + alpha[:, None, None] * (turned - G)
 
