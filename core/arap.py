@@ -175,28 +175,46 @@ def improve_rotations(M, R, steps=1):
 
     M : (3, 3, n) matrices; R : (3, 3, n) rotations to start from (per component), float64 or
     float32 (kept). Returns new (3, 3, n) rotations; each step turns R by the rotation of
-    ``w = sum_i r_i x m_i / |sum_i r_i . m_i|`` (the columns r_i of R, m_i of M), a
-    Gauss-Newton step on ``tr(R^T M)``. The turn is ``_turn(w)``, ``exp(hat(w))`` to fifth
-    order in the angle from a scaled Cayley map, with the same fixed point (w = 0) and no
-    sine or cosine per vertex. Where M is zero (a vertex with no face) the rotation is kept.
+    ``rotation_step(M, R)``, a Gauss-Newton step on ``tr(R^T M)``. The turn is ``_turn(w)``,
+    ``exp(hat(w))`` to fifth order in the angle from a scaled Cayley map, with the same fixed
+    point (w = 0) and no sine or cosine per vertex. Where M is zero (a vertex with no face)
+    the rotation is kept.
     """
     for _ in range(steps):
-        wx = R[1, 0] * M[2, 0] - R[2, 0] * M[1, 0]
-        wy = R[2, 0] * M[0, 0] - R[0, 0] * M[2, 0]
-        wz = R[0, 0] * M[1, 0] - R[1, 0] * M[0, 0]
-        trace = R[0, 0] * M[0, 0] + R[1, 0] * M[1, 0] + R[2, 0] * M[2, 0]
-        for i in (1, 2):
-            wx += R[1, i] * M[2, i] - R[2, i] * M[1, i]
-            wy += R[2, i] * M[0, i] - R[0, i] * M[2, i]
-            wz += R[0, i] * M[1, i] - R[1, i] * M[0, i]
-            trace += R[0, i] * M[0, i] + R[1, i] * M[1, i] + R[2, i] * M[2, i]
-        np.abs(trace, out=trace)
-        scale = np.divide(1.0, trace, out=np.zeros_like(trace), where=trace > 0.0)
-        wx *= scale
-        wy *= scale
-        wz *= scale
-        R = _compose(_turn(wx, wy, wz), R)
+        R = _compose(_turn(*rotation_step(M, R)), R)
     return R
+
+
+def rotation_step(M, R):
+    """The turn ``w = sum_i r_i x m_i / |sum_i r_i . m_i|`` (3, n) that carries rotations R
+    (3, 3, n) toward the polar rotations of M (3, 3, n), over the columns r_i of R and m_i
+    of M (Mueller et al. 2016); zero where M is zero."""
+    w = np.empty((3,) + R.shape[2:], dtype=R.dtype)
+    wx, wy, wz = w
+    np.subtract(R[1, 0] * M[2, 0], R[2, 0] * M[1, 0], out=wx)
+    np.subtract(R[2, 0] * M[0, 0], R[0, 0] * M[2, 0], out=wy)
+    np.subtract(R[0, 0] * M[1, 0], R[1, 0] * M[0, 0], out=wz)
+    trace = R[0, 0] * M[0, 0] + R[1, 0] * M[1, 0] + R[2, 0] * M[2, 0]
+    for i in (1, 2):
+        wx += R[1, i] * M[2, i] - R[2, i] * M[1, i]
+        wy += R[2, i] * M[0, i] - R[0, i] * M[2, i]
+        wz += R[0, i] * M[1, i] - R[1, i] * M[0, i]
+        trace += R[0, i] * M[0, i] + R[1, i] * M[1, i] + R[2, i] * M[2, i]
+    np.abs(trace, out=trace)
+    scale = np.divide(1.0, trace, out=np.zeros_like(trace), where=trace > 0.0)
+    w *= scale
+    return w
+
+
+def after(a, b):
+    """The rotation vector of ``exp(hat(a)) exp(hat(b))`` for small rotation vectors a, b
+    (3, n), to second order (Baker-Campbell-Hausdorff): ``a + b + (a x b) / 2``. The next
+    term is ``(a x (a x b) + b x (b x a)) / 12``."""
+    out = a + b
+    out[0] += 0.5 * (a[1] * b[2] - a[2] * b[1])
+    out[1] += 0.5 * (a[2] * b[0] - a[0] * b[2])
+    out[2] += 0.5 * (a[0] * b[1] - a[1] * b[0])
+    return out
 
 
 def turned(w, R):
@@ -244,10 +262,17 @@ def _turn(x, y, z):
 
 def _compose(A, B):
     """Per-component products ``A_v B_v`` of (3, 3, n) stacks."""
+    # Into the output and one work array: no temporaries (2.3 -> 1.9 ms at 100k float32).
     out = np.empty_like(B)
+    work = np.empty_like(B[0, 0])
     for i in range(3):
         for j in range(3):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+            entry = out[i, j]
+            np.multiply(A[i, 0], B[0, j], out=entry)
+            np.multiply(A[i, 1], B[1, j], out=work)
+            entry += work
+            np.multiply(A[i, 2], B[2, j], out=work)
+            entry += work
     return out
 
 

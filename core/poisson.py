@@ -212,7 +212,8 @@ class PoissonPlan:
         # The last ARAP solve's (3, 3, n) vertex rotations and (h, 3) handle rotation vectors
         # (for rotation_vectors()), and (the rotations to solve from next, handle rotation
         # vectors, fixed values) for a live update to continue from.
-        self._rotations = self._rotation_logs = self._state = None
+        self._rotations = self._rotation_logs = self._state = self._pending = None
+        self._weights_t = None
 
     # ----------------------------------------------------------------------------------------
     # bind helpers
@@ -443,9 +444,9 @@ class PoissonPlan:
                 break
             x = mixer.step(x, image) if done < limit else image
         self.iterations, self.converged = done, converged
-        self._rotations, self._rotation_logs = R, omega
+        self._rotations, self._rotation_logs, self._pending = R, omega, None
         if iterations is not None:  # a final solve leaves the live updates' state alone
-            self._state = (R, omega, values, x, iterations) if done else None
+            self._state = (R, omega, values, x, iterations, None) if done else None
         return x
 
     def _continues(self, omega, values):
@@ -471,24 +472,41 @@ class PoissonPlan:
         slow, global mode follows the handles at once. Each step is then a global step (the
         positions for the rotations, handles at their new places) and a local step (the
         rotations refitted to those positions, a small turn from the last ones, so they stay
-        on the branch they were on)."""
+        on the branch they were on).
+
+        The local step's turn is kept pending rather than applied: the next step applies it
+        together with the field's turn as one turn (``arap.after``, to second order in the
+        small turns), so an update costs one product of rotations, not two (with the field's
+        turn from float32 weights, a warm update of the benchmark bar at 100k vertices took
+        38.1 against 45.5 ms, interleaved in one process; the positions of a drag of 120
+        updates stayed within 7e-7 of the mesh's size of the two-product iteration's)."""
         system = self._system()
         R, last_omega = self._state[:2]
+        pending = self._state[5]
         # The rotations and the sparse products in float32 (half the memory traffic; one step
         # lands within ~1e-8 of the mesh's size of a float64 step, and 80 updates of a drag
         # of the benchmark bar within 4e-5, both iterations on their way to one solution);
         # the solve stays in float64. A warm update at 100k took 40.1 against 44.5 ms.
         R = R.astype(np.float32, copy=False)
-        turn = (self.weights @ (omega - last_omega)).astype(np.float32)
-        if np.any(turn):
-            R = arap.turned(turn.T, R)
+        delta = (omega - last_omega).astype(np.float32)
+        if np.any(delta):
+            turn = delta.T @ self._weights_t32()
+            pending = turn if pending is None else arap.after(turn, pending)
         for _ in range(iterations):
+            if pending is not None:
+                R = arap.turned(pending, R)
             x = self._solver.solve(system.right_hand_side(R, np.float32), values)
-            R = arap.improve_rotations(system.covariances(x, np.float32), R)
+            pending = arap.rotation_step(system.covariances(x, np.float32), R)
         self.iterations, self.converged = iterations, True
-        self._rotations, self._rotation_logs = R, omega
-        self._state = (R, omega, values, x, iterations)
+        self._rotations, self._rotation_logs, self._pending = R, omega, pending
+        self._state = (R, omega, values, x, iterations, pending)
         return x
+
+    def _weights_t32(self):
+        """The harmonic weights transposed, (h, n) float32: a live update's field turn."""
+        if self._weights_t is None:
+            self._weights_t = np.ascontiguousarray(self.weights.T, dtype=np.float32)
+        return self._weights_t
 
     def rotation_vectors(self):
         """(n, 3) rotation vectors of the last ARAP solve's vertex rotations, each on the
@@ -496,7 +514,10 @@ class PoissonPlan:
         4 pi near the handle, not 0. None before the first ARAP solve."""
         if self._rotations is None:
             return None
-        return arap.rotation_vectors(self._rotations, self.weights @ self._rotation_logs)
+        R = self._rotations
+        if self._pending is not None:
+            R = arap.turned(self._pending, R)
+        return arap.rotation_vectors(R, self.weights @ self._rotation_logs)
 
     def face_maps(self, transforms, rotation_reference=None):
         """The (m', 3, 3) target maps ``L_f`` of the kept faces that ``evaluate`` would use for

@@ -161,6 +161,30 @@ def test_the_rotation_turn_is_the_exponential_to_fifth_order(rng):
                                    np.broadcast_to(np.eye(3), R.shape), rtol=0, atol=10 * tol)
 
 
+def test_two_small_turns_compose_to_second_order(rng):
+    """A live update applies the field's turn and the last local step's turn as one turn,
+    ``arap.after(a, b)`` for ``exp(hat(a)) exp(hat(b))``: the angle between the two is within
+    the third Baker-Campbell-Hausdorff term, ``|a| |b| (|a| + |b|) / 12`` (with 20 % for the
+    fourth), for turns up to 0.2 rad; the order matters (a swapped pair misses by ``|a x b|``)."""
+    from core import kernels
+
+    n = 2000
+    a, b = rng.normal(size=(2, 3, n))
+    a *= rng.uniform(0.0, 0.2, size=n) / np.linalg.norm(a, axis=0)
+    b *= rng.uniform(0.0, 0.2, size=n) / np.linalg.norm(b, axis=0)
+    expected = arap._compose(kernels.rodrigues(*a), kernels.rodrigues(*b))
+
+    def angles(R):
+        D = np.einsum("jin,jkn->nik", R, expected)  # R^T expected, per vertex
+        return np.arccos(np.clip((np.trace(D, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+
+    la, lb = np.linalg.norm(a, axis=0), np.linalg.norm(b, axis=0)
+    bound = 1.2 * la * lb * (la + lb) / 12.0 + 1e-7
+    assert np.all(angles(kernels.rodrigues(*arap.after(a, b))) <= bound)
+    swapped = angles(kernels.rodrigues(*arap.after(b, a)))
+    assert np.median(swapped / np.linalg.norm(np.cross(a, b, axis=0), axis=0)) > 0.9
+
+
 def test_the_same_handles_again_give_the_same_live_result(bar):
     # A redraw, an undo or a cancelled bake evaluates the same handles again: the viewport
     # must show what it showed (bit for bit), a final solve in between must not move it,
