@@ -84,7 +84,7 @@ from . import _checks, cage_green, cage_mvc, facegraph, kernels, mesh, polar, so
 from .threads import count as thread_count, map_chunks, pool as thread_pool
 
 METHODS = ("mvc", "green", "logexp")
-DEFAULT_CHUNK = 256
+DEFAULT_CHUNK = 128
 DEFAULT_CUTOFF = (0.05, 0.15)
 # Depth of each face's apex behind it, relative to the square root of the face's doubled
 # area: deep enough that the normal column is well conditioned, shallow enough to stay

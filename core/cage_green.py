@@ -51,18 +51,27 @@ def chunk(geo, X):
         # Distance of x to each cage vertex, from components (no cancellation near a vertex).
         diff = geo.V[:, :, None] - X.T[None]
         r = np.sqrt(np.einsum("vcp,vcp->vp", diff, diff))
-        # Lg = asinh(s_b / a) - asinh(s_a / a), a the distance of x to the edge line.
+        # Lg = asinh(s_b / a) - asinh(s_a / a), a the distance of x to the edge line: with
+        # asinh(s / a) = log((s + r) / a), r = sqrt(s^2 + a^2), it is
+        # log((s_b + r_b) / (s_a + r_a)), and s + r = a^2 / (r - s) where s < 0 keeps each
+        # end free of cancellation. One log instead of two asinh per edge and point (a
+        # 128-point chunk of a 480-face cage: 5.1 -> 2 ms).
         dr = d.reshape(3 * geo.nf, P)[geo.edge_corner]
         hr = h[geo.edge_face]
-        a = np.sqrt(dr * dr + hr * hr)
-        np.maximum(a, cage_mvc._TINY_LENGTH, out=a)
-        Lg = np.arcsinh(sb / a) - np.arcsinh(sa / a)
-        Lgc = Lg[geo.corner_edge]
-
-        # Solid angles: a_{k+1} . a_{k+2} = s_a s_b + a_k^2 along edge k.
+        a2 = dr * dr
+        a2 += hr * hr
+        np.maximum(a2, cage_mvc._TINY_LENGTH ** 2, out=a2)
+        Lg = _end_term(sb, a2)
+        Lg /= _end_term(sa, a2)
+        np.log(Lg, out=Lg)
         ce = geo.corner_edge
+        Lgc = Lg[ce]
+
+        # Solid angles: a_{k+1} . a_{k+2} = s_a s_b + a_k^2 along edge k, the same for both
+        # faces of the edge: formed once per edge.
         hb = h[:, None, :]
-        dots = sa[ce] * sb[ce] + d * d + hb * hb
+        a2 += sa * sb
+        dots = a2[ce]
         rc = r[geo.F]  # (nf, 3, P)
         den = rc[:, 0] * rc[:, 1] * rc[:, 2] + np.einsum("fkp,fkp->fp", rc, dots)
         omega = 2.0 * np.arctan2(geo.double_area[:, None] * h, den)
@@ -90,6 +99,19 @@ def chunk(geo, X):
         phi = geo.scatter @ w.reshape(3 * geo.nf, P)
     winding = omega.sum(axis=0) * _INV_4PI
     return phi, psi, winding, h, d, on
+
+
+def _end_term(s, a2):
+    """``s + sqrt(s^2 + a2)`` (E, P) for the signed coordinates s of an edge's end along
+    the edge from the foot of x, a2 the squared distance of x to the edge's line (floored
+    above 0): as ``a2 / (sqrt(s^2 + a2) - s)`` where s < 0, so without cancellation."""
+    r = s * s
+    r += a2
+    np.sqrt(r, out=r)
+    out = s + r
+    np.subtract(r, s, out=r)
+    np.divide(a2, r, out=out, where=s < 0.0)
+    return out
 
 
 def stretch_factors(V_rest, V_new, F):

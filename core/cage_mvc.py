@@ -141,7 +141,11 @@ class CageGeometry:
         P = X.shape[0]
         homogeneous = np.ones((4, P))
         homogeneous[:3] = X.T
-        lin = self.lin_matrix @ homogeneous
+        # einsum, not BLAS: OpenBLAS's product with an inner dimension of 4 ran slower on one
+        # of its threads than einsum, and a bind's two workers each calling it with two
+        # threads of its own oversubscribed the cores (a 50k-point bind on two workers in a
+        # 480-face cage: 2.8 -> 2.1 s, interleaved).
+        lin = np.einsum("kj,jp->kp", self.lin_matrix, homogeneous)
         nf = self.nf
         h = lin[:nf]
         d = lin[nf:4 * nf].reshape(nf, 3, P)
@@ -181,11 +185,16 @@ def edge_integrals(geo, h, d, sa, sb):
     hr = h[geo.edge_face]
     a = np.sqrt(dr * dr + hr * hr)
     np.maximum(a, _TINY_LENGTH, out=a)
-    # atan2(a L, a^2 + s_a s_b) / a keeps full relative accuracy as a -> 0.
+    # atan2(a L, a^2 + s_a s_b) / a keeps full relative accuracy as a -> 0. With a L > 0 the
+    # angle is atan(a L / den), plus pi where den is negative (or -0: atan(-inf) + pi is
+    # pi / 2 as atan2 gives); one atan costs about half an atan2 here (3.1 against 5.6 ms
+    # for a chunk of 256 points in a 480-face cage), the most expensive step of a bind.
     num = a * geo.edge_length[:, None]
     den = a * a
     den += sa * sb
-    out = np.arctan2(num, den)
+    out = np.divide(num, den, out=num)
+    np.arctan(out, out=out)
+    np.add(out, np.pi, out=out, where=np.signbit(den))
     out /= a
     return out
 

@@ -186,6 +186,42 @@ def test_mvc_nonconvex_cage_points_on_face_planes(rng):
     np.testing.assert_allclose(b.weights.sum(axis=1), 1.0, rtol=0, atol=1e-12)
 
 
+def test_edge_integrals_match_their_textbook_forms_at_edge_lines_and_ends(rng):
+    """The per-edge integrals of a bind, in their fast forms (mean value: one atan and a
+    branch on the sign of its denominator; Green: one log of end terms), against the
+    textbook ``atan2(a L, a^2 + s_a s_b) / a`` and ``asinh(s_b / a) - asinh(s_a / a)`` on
+    points where the branches turn: on edge lines inside and beyond the segments, near the
+    ends, at cage vertices, and far away. Both agree to rounding relative to their size
+    (measured 4e-16); a wrong branch would be off by pi / a or by a sign."""
+    from core import cage_mvc
+
+    geo, center, size = cage._unit_geometry(*cage._check_cage(CAGE_V, CAGE_F)[:2])
+    pa = geo.V[geo.edge_ends[:, 0]]
+    pb = geo.V[geo.edge_ends[:, 1]]
+    edges = rng.integers(0, geo.n_edges, size=64)
+    t = rng.choice([-0.5, -1e-9, 0.0, 0.3, 1.0, 1.0 + 1e-9, 2.0], size=64)
+    on_lines = pa[edges] + t[:, None] * (pb[edges] - pa[edges])
+    X = np.concatenate([on_lines, on_lines + 1e-6 * rng.normal(size=on_lines.shape),
+                        geo.V, 5.0 * rng.normal(size=(20, 3))])
+    h, d, sa, sb = geo.linear_forms(X)
+    a = np.sqrt(d.reshape(3 * geo.nf, -1)[geo.edge_corner] ** 2 + h[geo.edge_face] ** 2)
+    a = np.maximum(a, cage_mvc._TINY_LENGTH)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fast = cage_mvc.edge_integrals(geo, h, d, sa, sb)
+        textbook = np.arctan2(a * geo.edge_length[:, None], a * a + sa * sb) / a
+    np.testing.assert_allclose(fast, textbook, rtol=1e-12, atol=0)
+    from core import cage_green
+
+    a2 = a * a
+    fast = np.log(cage_green._end_term(sb, a2) / cage_green._end_term(sa, a2))
+    textbook = np.arcsinh(sb / a) - np.arcsinh(sa / a)
+    # Both are finite everywhere (the floor of a); the log of a ratio near 1 (far points)
+    # rounds relative to the point's largest value, not to each small one.
+    assert np.all(np.isfinite(fast))
+    scale = np.abs(textbook).max(axis=0)
+    assert np.all(np.abs(fast - textbook) <= 1e-12 * scale)
+
+
 def test_mvc_outside_points_keep_linear_precision(rng):
     X = np.concatenate([POINTS, 1.6 * SPHERE_V[:20]])
     b = cage.bind(X, CAGE_V, CAGE_F, "mvc")
