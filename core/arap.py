@@ -25,11 +25,6 @@ improves the previous rotations by one step of Mueller et al.'s rotation extract
 converges to the polar rotation of ``M_v`` as the iteration goes on. The first rotations are
 the log-exp field's own, so they start on the field's branch, and ``rotation_vectors`` reads
 them back on the branch nearest to it: a 720 deg twist stays two turns.
-
-A local step gives the energy of positions x (its minimum over the rotations) and, with the
-right-hand side of its rotations, its gradient; the global step is then a gradient step
-preconditioned by the Laplacian. A final solve accelerates it as a quasi-Newton method
-(``QuasiNewton``, Liu et al. 2017): plain local/global steps crawl along a body's soft modes.
 """
 
 import numpy as np
@@ -126,56 +121,53 @@ class LocalGlobal:
         return quadratic - (2.0 / 3.0) * float(np.einsum("cdn,cdn->", R, M))
 
 
-class QuasiNewton:
-    """L-BFGS memory for the ARAP energy (Liu, Bouaziz and Kavan 2017): the local/global
-    step ``x - L^-1 g`` is the gradient step preconditioned by the factored Laplacian, and the
-    last ``depth`` pairs of steps s and gradient changes y correct it toward a Newton step,
-    with ``L^-1`` as the initial inverse Hessian (two-loop recursion, Nocedal and Wright,
-    algorithm 7.4). Plain local/global crawls along the slow, soft modes of a body (a long
-    bar's bend): on the 100k-vertex benchmark bar bent 60 deg, local/global with Anderson
-    mixing met its step tolerance after 47 iterations at energy -67.885 (median stretch
-    0.053) and, run on, reached -67.952 only after 400 (0.022); this converges in 161
-    (0.017).
+class Anderson:
+    """Anderson acceleration (type II, Walker and Ni 2011) of a fixed-point iteration
+    ``x <- G(x)``, as Peng et al. (2018) use it for local/global solvers: the next point is
+    the combination of the last ``depth`` images whose residuals ``G(x) - x`` best cancel.
+    The caller guards it with the energy and calls ``reset`` when a step is rejected.
 
-    Arrays are any shape (the positions' (n, 3)); ``g`` is half the energy's gradient, zero
-    on the fixed vertices, and ``precondition(q)`` solves with the Laplacian, fixed values 0.
-    """
+    The differences of the last ``depth`` residuals and images are kept in two preallocated
+    (depth, size) rings, and the mixing weights come from their small Gram matrix (normal
+    equations, a ``depth x depth`` least squares) rather than a least squares over all the
+    coordinates: the ordering of the differences in the ring does not change the mix."""
 
     def __init__(self, depth=5):
         self.depth = depth
+        self._df = self._dg = None
         self.reset()
 
     def reset(self):
-        """Forget the curvature pairs: the next direction is the local/global step."""
-        self._pairs = []
+        """Forget the differences (the rings are kept for the next ones)."""
+        self._g = self._f = None
+        self._count = 0
 
-    def direction(self, g, precondition):
-        """The search direction ``-H g`` (one ``precondition`` call)."""
-        q = g.copy()
-        alphas = []
-        for s, y, rho in reversed(self._pairs):
-            a = rho * _dot(s, q)
-            q -= a * y
-            alphas.append(a)
-        r = precondition(q)
-        for (s, y, rho), a in zip(self._pairs, reversed(alphas)):
-            r += (a - rho * _dot(y, r)) * s
-        r *= -1.0
-        return r
-
-    def update(self, s, y):
-        """Keep the pair (step s, gradient change y) when it has positive curvature."""
-        sy = _dot(s, y)
-        if sy > 0.0:
-            self._pairs.append((s, y, 1.0 / sy))
-            if len(self._pairs) > self.depth:
-                self._pairs.pop(0)
-
-
-def _dot(a, b):
-    # einsum, not BLAS: products this thin gain nothing from BLAS threads, which on a loaded
-    # machine stall for tens of milliseconds per call.
-    return float(np.einsum("ij,ij->", a, b))
+    def step(self, x, g):
+        """The accelerated point from the current point x and its image g = G(x)."""
+        f = (g - x).reshape(-1)
+        gv = g.reshape(-1)
+        if self._f is None:
+            self._f, self._g = f, gv.copy()
+            if self._df is None or self._df.shape[1] != f.size:
+                self._df = np.empty((self.depth, f.size))
+                self._dg = np.empty((self.depth, f.size))
+            return g
+        slot = self._count % self.depth
+        np.subtract(f, self._f, out=self._df[slot])
+        np.subtract(gv, self._g, out=self._dg[slot])
+        self._count += 1
+        self._f = f
+        self._g[:] = gv
+        used = min(self._count, self.depth)
+        dF, dG = self._df[:used], self._dg[:used]
+        # einsum and ufuncs, not BLAS: products this thin gain nothing from BLAS threads,
+        # which on a loaded machine stall for tens of milliseconds per call.
+        gram = np.einsum("ik,jk->ij", dF, dF)
+        gamma = np.linalg.lstsq(gram, np.einsum("ik,k->i", dF, f), rcond=1e-12)[0]
+        out = gv.copy()
+        for i in range(used):
+            out -= gamma[i] * dG[i]
+        return out.reshape(g.shape)
 
 
 def improve_rotations(M, R, steps=1):

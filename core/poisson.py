@@ -39,7 +39,7 @@ BLENDS = ("logexp", "linear")
 MODES = ("arap", "harmonic")
 ORDERS = (1, 2)
 # ARAP refinement defaults: iterations per live update, and when a final solve has converged:
-# the next step would move no vertex by more than this fraction of the rest mesh's size.
+# no vertex moved by more than this fraction of the rest mesh's size in the last iteration.
 # The size is twice the largest distance from the centroid: the bounding-box diagonal for a
 # box, but unchanged by a rotation, so a turned copy of a mesh stops at the same iteration.
 # The local steps of an iteration from the log-exp solution (a final solve, or a live update
@@ -49,23 +49,18 @@ ORDERS = (1, 2)
 # ../shared/data lion, head turned 90 deg: median stretch after 100 / 200 / 400 iterations
 # 0.0051 / 0.0042 / 0.0017 with one step, 0.00076 / 0.00004 / 0.00002 with three (libigl's
 # ARAP after 30 iterations: 0.00115).
-# The iteration is quasi-Newton (``_refine``). Over the issue-12 head edits of the cat, lion
-# and horse: median stretch 0.01-1.20 times libigl's in 53-200 iterations, one edit (the
-# horse's head turned 90 deg) at the cap (local/global with Anderson mixing, stopped by one
-# short step: 0.24-1.32 times, where its steps had become short but the energy still fell).
-# The 100k-vertex benchmark bar bent 60 deg: 161 iterations, 19.7 s, median stretch 0.017
-# (Anderson: 47 iterations, 6.2 s, 0.053). A 720 deg twist of a bar narrows to 0.890 of its
-# cross-section, ARAP's own answer (libigl's ARAP started from it: 0.893 after 500
-# iterations).
+# With three steps and this tolerance, over the issue-12 head edits of the cat, lion and
+# horse: median stretch 0.24-1.32 times libigl's (one step and 1e-4: up to 3.7 times, the
+# lion's and the horse's turned heads over the 1.5 goal), in 21-188 iterations. A 720 deg
+# twist of a bar then narrows to 0.892 of its cross-section, ARAP's own answer (libigl's
+# ARAP started from it stays at 0.893 after 500 iterations); 0.905 with one step and 1e-4
+# came from stopping after 2 iterations. The 100k-vertex benchmark bar bent 60 deg: 33-47
+# iterations, 3.1-5.1 s, median stretch 0.054-0.058 (before: 12-15 iterations, 1.0-1.7 s,
+# 0.068-0.069; two solves each, interleaved).
 LIVE_ITERATIONS = 4
 TOLERANCE = 3e-5
 MAX_ITERATIONS = 200
 ROTATION_STEPS = 3
-# The quasi-Newton iteration's line search: halvings of a step before the plain local/global
-# step is taken instead, and the Armijo fraction of the predicted decrease.
-LINE_SEARCH_STEPS = 3
-ARMIJO = 1e-4
-SETTLE = 2
 # A live update continues from the last ARAP solve (a few more iterations of it) when every
 # handle turned by at most WARM_TURN radians and moved by at most WARM_REACH times the mesh's
 # size since; otherwise it starts again from the log-exp solution. Per viewport update a
@@ -413,87 +408,41 @@ class PoissonPlan:
         return self._local_global
 
     def _refine(self, positions, omega, values, iterations):
-        """ARAP from the log-exp solution (``core.arap``); the first rotations are the
-        field's, ``exp(sum_h w_vh hat(omega_h))`` at each vertex.
+        """ARAP local/global iterations from the log-exp solution (``core.arap``); the first
+        rotations are the field's, ``exp(sum_h w_vh hat(omega_h))`` at each vertex.
 
-        The ARAP energy of positions x is its minimum over the vertex rotations: a local step
-        (rotations from x) gives it, and half its gradient is ``g = L x - b(R)`` on the free
-        vertices. Each iteration takes the quasi-Newton direction (``arap.QuasiNewton``: the
-        local/global step ``-L^-1 g``, one back-substitution, corrected by the last steps'
-        curvature) with a backtracking line search on the energy (Armijo); a direction that
-        fails it is replaced by the plain local/global step, which never raises the energy.
-
-        The rotations are fitted in float32 (a third of the cost of the float64 fit, which was
-        half of an iteration); the covariances, the gradient and the energy stay float64: the
-        energy is then the exact energy of the float32 rotations, and a mesh at rest stays at
-        rest to rounding. The fit is a maximum of ``tr(R^T M)``, so rounding R moves the
-        energy to second order only."""
+        Each iteration is a local step (rotations from the current positions), the energy of
+        the pair, and a global step (one back-substitution). Anderson acceleration mixes the
+        last global steps; a mixed point whose energy is higher than the last accepted one is
+        dropped for the plain step (Peng et al. 2018), so the energy never grows."""
         system = self._system()
-        R = kernels.rodrigues(*(self.weights @ omega).T).astype(np.float32)
+        R = kernels.rodrigues(*(self.weights @ omega).T)
         limit = self._max_iterations if iterations is None else iterations
         step_tol = self._tolerance * self._size
         laplacian = self._laplacian
-        fixed = self._solver.fixed
-        zero = np.zeros_like(values)
-        memory = arap.QuasiNewton()
+        mixer = arap.Anderson()
         done, converged = 0, iterations is not None
-        x = positions
-
-        def local(x, R):
-            M = system.covariances(x)
-            # A trial point far off (a line search's first try) can give a step of the
-            # rotation update past float32's range: its energy is then not finite, and the
-            # trial is refused.
-            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-                R_x = arap.improve_rotations(M.astype(np.float32), R, ROTATION_STEPS)
-                return R_x, system.energy(laplacian, x, M, R_x)
-
-        def gradient(x, R):
-            g = laplacian @ x
-            g -= system.right_hand_side(R)
-            g[fixed] = 0.0
-            return g
-
-        def precondition(q):
-            return self._solver.solve(q, zero)
-
-        if limit:
-            R, energy = local(x, R)
-            g = gradient(x, R)
-        settled = 0
+        x, best = positions, np.inf
+        image = None  # G(x) of the last accepted point
         while done < limit:
-            p = memory.direction(g, precondition)
-            if iterations is None:
-                # Converged when the steps to come would move no vertex by more than the
-                # tolerance, SETTLE times running: a quasi-Newton step can be longer than the
-                # one before it, and a single short one is often a lull on the way (a bar
-                # bent 90 deg: after 6 iterations, 7 % above the energy it reaches at 20).
-                settled = settled + 1 if _largest_move(p) <= step_tol else 0
-                if settled >= SETTLE:
-                    converged = True
-                    break
-            slope = arap._dot(g, p)
-            accepted = False
-            if memory._pairs and slope < 0.0:
-                alpha = 1.0
-                for _ in range(LINE_SEARCH_STEPS):
-                    x_new = x + alpha * p
-                    R_new, e_new = local(x_new, R)
-                    if e_new <= energy + ARMIJO * 2.0 * alpha * slope:
-                        accepted = True
-                        break
-                    alpha *= 0.5
-            if not accepted:
-                if memory._pairs:
-                    memory.reset()
-                    p = precondition(g)
-                    p *= -1.0
-                x_new = x + p
-                R_new, e_new = local(x_new, R)
-            g_new = gradient(x_new, R_new)
-            memory.update(x_new - x, g_new - g)
-            x, R, energy, g = x_new, R_new, e_new, g_new
+            M = system.covariances(x)
+            R_x = arap.improve_rotations(M, R, ROTATION_STEPS)
+            energy = system.energy(laplacian, x, M, R_x)
+            if energy > best and image is not None:
+                # The mixed point is worse: take the plain step from the last accepted point.
+                mixer.reset()
+                x = image
+                M = system.covariances(x)
+                R_x = arap.improve_rotations(M, R, ROTATION_STEPS)
+                energy = system.energy(laplacian, x, M, R_x)
+            best, R = energy, R_x
+            image = self._solver.solve(system.right_hand_side(R), values, overwrite_rhs=True)
             done += 1
+            step = float(np.sqrt(np.square(image - x).sum(axis=1).max(initial=0.0)))
+            if iterations is None and step <= step_tol:
+                x, converged = image, True
+                break
+            x = mixer.step(x, image) if done < limit else image
         self.iterations, self.converged = done, converged
         self._rotations, self._rotation_logs, self._pending = R, omega, None
         if iterations is not None:  # a final solve leaves the live updates' state alone
@@ -626,11 +575,6 @@ class PoissonPlan:
 
 # --------------------------------------------------------------------------------------------
 # Input checks
-
-
-def _largest_move(step):
-    """The longest vertex displacement of a step (n, 3)."""
-    return float(np.sqrt(np.square(step).sum(axis=1).max(initial=0.0)))
 
 
 def _vertex_set(indices, name, n):
