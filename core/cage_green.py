@@ -51,19 +51,13 @@ def chunk(geo, X):
         # Distance of x to each cage vertex, from components (no cancellation near a vertex).
         diff = geo.V[:, :, None] - X.T[None]
         r = np.sqrt(np.einsum("vcp,vcp->vp", diff, diff))
-        # Lg = asinh(s_b / a) - asinh(s_a / a), a the distance of x to the edge line: with
-        # asinh(s / a) = log((s + r) / a), r = sqrt(s^2 + a^2), it is
-        # log((s_b + r_b) / (s_a + r_a)), and s + r = a^2 / (r - s) where s < 0 keeps each
-        # end free of cancellation. One log instead of two asinh per edge and point (a
-        # 128-point chunk of a 480-face cage: 5.1 -> 2 ms).
+        # a2: the squared distance of x to each edge's line.
         dr = d.reshape(3 * geo.nf, P)[geo.edge_corner]
         hr = h[geo.edge_face]
         a2 = dr * dr
         a2 += hr * hr
         np.maximum(a2, cage_mvc._TINY_LENGTH ** 2, out=a2)
-        Lg = _end_term(sb, a2)
-        Lg /= _end_term(sa, a2)
-        np.log(Lg, out=Lg)
+        Lg = edge_integrals(sa, sb, a2)
         ce = geo.corner_edge
         Lgc = Lg[ce]
 
@@ -99,6 +93,18 @@ def chunk(geo, X):
         phi = geo.scatter @ w.reshape(3 * geo.nf, P)
     winding = omega.sum(axis=0) * _INV_4PI
     return phi, psi, winding, h, d, on
+
+
+def edge_integrals(sa, sb, a2):
+    """``Lg = ∫_edge ds / r`` (E, P) for the signed coordinates s_a, s_b of each edge's
+    ends from the foot of x on its line and a2 the squared distance of x to the line
+    (floored above 0): ``asinh(s_b / a) - asinh(s_a / a)``. With asinh(s / a) =
+    log((s + r) / a), r = sqrt(s^2 + a^2), it is log((s_b + r_b) / (s_a + r_a)), each end
+    free of cancellation (``_end_term``): one log instead of two asinh per edge and point
+    (a 128-point chunk of a 480-face cage: 5.1 -> 2 ms)."""
+    out = _end_term(sb, a2)
+    out /= _end_term(sa, a2)
+    return np.log(out, out=out)
 
 
 def _end_term(s, a2):

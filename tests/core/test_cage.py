@@ -11,7 +11,7 @@ import pytest
 
 from cage_meshes import (arc, box_cage, column_cage, icosphere, random_affine, rel_err,
                          twist)
-from core import affine, cage, mesh, polar, so3, sym
+from core import affine, cage, cage_green, cage_mvc, mesh, polar, so3, sym
 from sampling import random_orthogonal
 
 # Linear precision and similarity reproduction: the issue's requirement, relative to the
@@ -193,8 +193,6 @@ def test_edge_integrals_match_their_textbook_forms_at_edge_lines_and_ends(rng):
     points where the branches turn: on edge lines inside and beyond the segments, near the
     ends, at cage vertices, and far away. Both agree to rounding relative to their size
     (measured 4e-16); a wrong branch would be off by pi / a or by a sign."""
-    from core import cage_mvc
-
     geo, center, size = cage._unit_geometry(*cage._check_cage(CAGE_V, CAGE_F)[:2])
     pa = geo.V[geo.edge_ends[:, 0]]
     pb = geo.V[geo.edge_ends[:, 1]]
@@ -210,10 +208,7 @@ def test_edge_integrals_match_their_textbook_forms_at_edge_lines_and_ends(rng):
         fast = cage_mvc.edge_integrals(geo, h, d, sa, sb)
         textbook = np.arctan2(a * geo.edge_length[:, None], a * a + sa * sb) / a
     np.testing.assert_allclose(fast, textbook, rtol=1e-12, atol=0)
-    from core import cage_green
-
-    a2 = a * a
-    fast = np.log(cage_green._end_term(sb, a2) / cage_green._end_term(sa, a2))
+    fast = cage_green.edge_integrals(sa, sb, a * a)
     textbook = np.arcsinh(sb / a) - np.arcsinh(sa / a)
     # Both are finite everywhere (the floor of a); the log of a ratio near 1 (far points)
     # rounds relative to the point's largest value, not to each small one.
