@@ -29,6 +29,12 @@ keys relative to the basis: each key's turn ``R_ak(w_k phi_fk)`` in key order, t
 stretches added linearly (see ``_BlendKernel``). A key relative to another key of the blend
 (Blender's *Relative To*) is a correction on that key's shape, composed on top of its map
 (``_correction_parameters``).
+
+A live two-key morph's viewport frames can be read instead of solved (``MorphPlan.tabulate``,
+``preview``): the path is solved once at evenly spaced factors of [0, 1] and read between them
+by six-point Lagrange interpolation, where the table's sixth differences say it is within
+``TABLE_TOLERANCE`` of the mesh's size (a reduced frame, with the full solve for renders and
+bakes).
 """
 
 import threading
@@ -926,6 +932,93 @@ class _BlendKernel(_PartedKernel):
 
 # ------------------------------------------------------------------------ two-key morph
 
+# A live morph's path table (``MorphPlan.tabulate``): positions solved at evenly spaced
+# factors in [0, 1] and read between them by six-point Lagrange interpolation, which is exact
+# for polynomials of degree five in t; its error on a face turning by theta over the path is
+# about theta^6 h^6 / 200 of the face's distance from the turn's axis (h the spacing), so the
+# spacing follows the largest turn: ``TABLE_SPAN`` radians per interval at most, between
+# ``TABLE_INTERVALS`` and ``TABLE_MAX_INTERVALS`` intervals, and no more memory than
+# ``TABLE_MAX_BYTES``. Every interval's error is estimated from the table's sixth differences
+# (the seven nearest snapshots); an interval over ``TABLE_TOLERANCE`` of the mesh's size is
+# solved at each factor instead, as is every factor outside [0, 1].
+TABLE_INTERVALS = 32
+TABLE_MAX_INTERVALS = 128
+TABLE_SPAN = 0.1
+TABLE_TOLERANCE = 1e-6
+TABLE_MAX_BYTES = 256 * 2 ** 20
+_STENCIL = 6  # points of the interpolation
+# max over the interval of |prod_j (tau - j)| / 6!, for tau between stencil points k and k + 1
+# (k = 0: an end interval; k = 2: a central one); with the sixth difference ~ f^(6) h^6 this
+# bounds the interpolation error, and ``_TABLE_SAFETY`` covers the difference being taken
+# beside the interval rather than in it.
+_PI_BOUND = {0: 0.0235, 1: 0.0071, 2: 0.0049}
+_TABLE_SAFETY = 4.0
+
+
+def _lagrange_weights(tau):
+    """The six weights of Lagrange interpolation through stencil points 0..5 at ``tau``."""
+    nodes = np.arange(_STENCIL, dtype=np.float64)
+    w = np.ones(_STENCIL)
+    for j in range(_STENCIL):
+        for k in range(_STENCIL):
+            if k != j:
+                w[j] *= (tau - nodes[k]) / (nodes[j] - nodes[k])
+    return w
+
+
+class PathTable:
+    """Positions of a two-key morph at ``count + 1`` evenly spaced factors of [0, 1], as
+    float32 offsets from the source, and which intervals interpolate within the tolerance.
+
+    Attributes
+    ----------
+    count : number of intervals
+    estimates : (count,) estimated largest interpolation error of each interval, as a
+        fraction of the mesh's size
+    usable : (count,) bool, the intervals read from the table
+    checked_error : the error measured against a solve at the midpoint of the usable interval
+        with the largest estimate, as a fraction of the mesh's size (None: no usable interval)
+    """
+
+    def __init__(self, source, offsets, estimates, tolerance):
+        self.count = len(offsets) - 1
+        self._source = np.ascontiguousarray(source, dtype=np.float32)
+        self._offsets = offsets
+        self.estimates = estimates
+        self.usable = estimates <= tolerance
+        self.checked_error = None
+
+    @property
+    def nbytes(self):
+        return self._offsets.nbytes + self._source.nbytes
+
+    def covers(self, t):
+        """Whether factor t is read from the table."""
+        if not 0.0 <= t <= 1.0:
+            return False
+        return bool(self.usable[min(int(t * self.count), self.count - 1)])
+
+    def read(self, t, out=None):
+        """Interpolated positions (n, 3) float32 at factor t (``covers(t)`` must hold), into
+        ``out`` when given."""
+        i = min(int(t * self.count), self.count - 1)
+        start = min(max(i - 2, 0), self.count + 1 - _STENCIL)
+        w = _lagrange_weights(t * self.count - start).astype(np.float32)
+        if out is None:
+            out = np.empty_like(self._source)
+        elif (out.shape != self._source.shape or out.dtype != np.float32
+              or not out.flags.c_contiguous):
+            raise ValueError(f"out: expected a C-contiguous float32 array of shape "
+                             f"{self._source.shape}, got {out.dtype} {out.shape}")
+        # One pass over the six snapshots (a matrix-vector product): 8.8 against 25 ms at 1M
+        # vertices for six separate scaled additions.
+        block = self._offsets[start:start + _STENCIL].reshape(_STENCIL, -1)
+        np.dot(w, block, out=out.reshape(-1))
+        out += self._source
+        return out
+
+
+
 class MorphPlan:
     """A prepared morph; ``evaluate(t)`` gives the (n, 3) positions at any real t."""
 
@@ -954,6 +1047,7 @@ class MorphPlan:
         self._c1 = self._rebuild.barycenters(target)
         self._rebuild.solver.wait()
         self._barycenter_paths = barycenter_paths or {}
+        self.table, self.tabulated = None, False  # the path table of a live morph (tabulate)
         self.warnings = []
         if self.excluded_faces:
             self.warnings.append(f"{self.excluded_faces} zero-area face(s) were left out")
@@ -1025,6 +1119,77 @@ class MorphPlan:
             rhs = self._kernel.rhs(t)
             X = rb.positions(rhs, t, lerp(rb.anchors), targets, lerp(rb.loose))
         return _checks.finite_result(X, f"factor {t:g}")
+
+    def tabulate(self, tolerance=TABLE_TOLERANCE, max_bytes=TABLE_MAX_BYTES, progress=None,
+                 intervals=None):
+        """Solve the path once at evenly spaced factors of [0, 1] so that ``preview`` reads a
+        frame between them instead of solving it (a live morph's viewport frames).
+
+        Plans with path constraints or barycenter curves are not tabulated (their curves can
+        turn between two snapshots), nor a mesh whose table would take more than
+        ``max_bytes``. ``tolerance``: the largest interpolation error allowed, as a fraction
+        of the source's bounding-box diagonal; intervals estimated over it are solved at each
+        factor. ``tabulated`` is True from the first call. ``progress(fraction)`` is called
+        after each snapshot. ``intervals``: the
+        number of intervals, instead of one for the largest turn (``TABLE_SPAN``). Returns the
+        ``PathTable``, or None (and ``preview`` solves every frame)."""
+        self.table, self.tabulated = None, True
+        rb = self._rebuild
+        if rb.hard or rb.soft or self._barycenter_paths:
+            return None
+        n = len(self.source)
+        turn = float(np.linalg.norm(self.omega, axis=1).max(initial=0.0))
+        count = min(max(TABLE_INTERVALS, int(np.ceil(turn / TABLE_SPAN))), TABLE_MAX_INTERVALS)
+        if intervals is not None:
+            count = int(intervals)
+        count = min(count, int(max_bytes // (12 * n)) - 2)
+        if count < _STENCIL:
+            return None
+        size = float(np.linalg.norm(np.ptp(self.source, axis=0))) or 1.0
+        offsets = np.empty((count + 1, n, 3), dtype=np.float32)
+        window = []  # the last seven snapshots in float64, for the sixth differences
+        sixth = np.zeros(count + 1 - _STENCIL)  # largest |D^6| of points j..j+6, over size
+        binomial = np.array([1.0, -6.0, 15.0, -20.0, 15.0, -6.0, 1.0])
+        for i in range(count + 1):
+            offset = self.evaluate(i / count)
+            offset -= self.source
+            offsets[i] = offset
+            window.append(offset)
+            if len(window) > _STENCIL + 1:
+                window.pop(0)
+            if len(window) == _STENCIL + 1:
+                d = sum(c * x for c, x in zip(binomial, window))
+                sixth[i - _STENCIL] = np.sqrt(np.einsum("ij,ij->i", d, d).max()) / size
+            if progress is not None:
+                progress((i + 1) / (count + 2))
+        estimates = np.empty(count)
+        for i in range(count):
+            start = min(max(i - 2, 0), count + 1 - _STENCIL)
+            k = min(i - start, _STENCIL - 2 - (i - start))
+            near = sixth[max(start - 1, 0):min(start + 1, len(sixth) - 1) + 1]
+            estimates[i] = _TABLE_SAFETY * _PI_BOUND[k] * near.max()
+        table = PathTable(self.source, offsets, estimates, tolerance)
+        if table.usable.any():
+            worst = int(np.argmax(np.where(table.usable, estimates, -1.0)))
+            t = (worst + 0.5) / count
+            exact = self.evaluate(t)
+            table.checked_error = float(np.abs(table.read(t) - exact).max()) / size
+            if table.checked_error > tolerance:  # the estimate missed: solve every frame
+                table.usable[:] = False
+        if progress is not None:
+            progress(1.0)
+        self.table = table
+        return table
+
+    def preview(self, t, out=None):
+        """Positions (n, 3) at factor t for a viewport frame: read from the path table
+        (``tabulate``) where it holds t, as float32 within the table's tolerance of
+        ``evaluate(t)``; else ``evaluate(t)`` itself. ``out``: an (n, 3) float32 array to
+        read into."""
+        t = float(t)
+        if self.table is not None and self.table.covers(t):
+            return self.table.read(t, out)
+        return self.evaluate(t)
 
 
 def bind(source, target, faces, *, interpolation="logexp", area_weighting=True,

@@ -179,9 +179,13 @@ def _run_morph(args):
             bridge.key_property(obj, "logexp_morph.factor", args.frames[0], 0.0)
             bridge.key_property(obj, "logexp_morph.factor", args.frames[1], 1.0)
 
-    return _bind_and_bake(args, obj, s, bpy.ops.logexp.morph_bind, bpy.ops.logexp.morph_bake,
-                          bake_options={"target": args.bake.upper()}, at_start=False,
-                          after_bind=key_factor if args.frames else None)
+    from .morph_live import runtime
+
+    with runtime.solving_frames():  # a bake solves its frames: no path table to make first
+        return _bind_and_bake(args, obj, s, bpy.ops.logexp.morph_bind,
+                              bpy.ops.logexp.morph_bake,
+                              bake_options={"target": args.bake.upper()}, at_start=False,
+                              after_bind=key_factor if args.frames else None)
 
 
 def _run_edit(args):

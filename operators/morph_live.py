@@ -7,6 +7,8 @@ shape key (value 1, relative to the basis) while the source and target keys are 
 the evaluated mesh is the morph and the user's other keys still add on top.
 """
 
+import contextlib
+
 import numpy as np
 
 from ..core import curves
@@ -24,6 +26,20 @@ class MorphRuntime(live.Runtime):
     select_message = "Select a mesh object with shape keys"
     not_mesh_hint = ": morphing works on mesh shape keys"
     edit_mode_message = "Leave Edit Mode first: shape keys are written back when it ends"
+
+    def __init__(self):
+        super().__init__()
+        self._previewed = set()  # objects whose result key holds a frame read from the table
+        self._solve_frames = False  # within ``solving_frames``
+
+    @contextlib.contextmanager
+    def solving_frames(self):
+        """Within it no path table is made: a command-line bake solves every frame."""
+        before, self._solve_frames = self._solve_frames, True
+        try:
+            yield
+        finally:
+            self._solve_frames = before
 
     def check_data(self, obj):
         if len(bridge.shape_key_names(obj)) < 2:
@@ -102,10 +118,22 @@ class MorphRuntime(live.Runtime):
         yield 0.1
         interpolation = INTERPOLATION[settings.interpolation]
         area_weighting, turns = settings.area_weighting, settings.turns
-        return (yield jobs.Offload(lambda _progress: morph_core.bind(
-            source, target, faces, interpolation=interpolation,
-            area_weighting=area_weighting, turns=turns, path_constraints=constraints),
-            0.1, 1.0))
+        # In the interface Bind also tabulates the path the viewport's frames read
+        # (``MorphPlan.tabulate``: about 40 % of a bind more, with its progress; Esc stops it
+        # like the bind). From the command line (bakes, renders) frames are solved, so the
+        # table waits for the first viewport frame that would read it (``evaluate_live``).
+        tabulate = not (bridge.is_headless() or bridge.is_rendering() or self._solve_frames)
+
+        def prepare(progress):
+            plan = morph_core.bind(source, target, faces, interpolation=interpolation,
+                                   area_weighting=area_weighting, turns=turns,
+                                   path_constraints=constraints)
+            if tabulate:
+                progress(0.6)
+                plan.tabulate(progress=lambda f: progress(0.6 + 0.4 * f))
+            return plan
+
+        return (yield jobs.Offload(prepare, 0.1, 1.0))
 
     @staticmethod
     def _blend_keys(obj, names, positions):
@@ -197,6 +225,34 @@ class MorphRuntime(live.Runtime):
         if inputs[0] == "blend":
             return plan.evaluate(np.array(inputs[1:], dtype=np.float64))
         return plan.evaluate(inputs[1])
+
+    def evaluate_live(self, obj, inputs, depsgraph=None):
+        """A viewport frame of a two-key morph reads the plan's path table where it holds the
+        factor (``MorphPlan.preview``: within 1e-6 of the mesh's size of the solve, in the
+        float32 Blender stores); renders, N-way blends and factors outside [0, 1] solve."""
+        plan = self.get_plan(obj)
+        uid = bridge.object_id(obj)
+        viewport = (inputs[0] == "factor" and not bridge.is_rendering()
+                    and not bridge.is_render_depsgraph(depsgraph))
+        if viewport and not plan.tabulated and not self._solve_frames:
+            plan.tabulate()  # the first viewport frame of a plan bound from the command line
+        if viewport and plan.table is not None and plan.table.covers(inputs[1]):
+            self._previewed.add(uid)
+            return plan.preview(inputs[1])
+        self._previewed.discard(uid)
+        return self.evaluate(obj, plan=plan, inputs=inputs, depsgraph=depsgraph)
+
+    def final_due(self, obj, depsgraph):
+        """A render of a frame the viewport shows from the path table solves it."""
+        return (bridge.is_render_depsgraph(depsgraph)
+                and bridge.object_id(obj) in self._previewed)
+
+    def forget(self, obj=None):
+        super().forget(obj)
+        if obj is None:
+            self._previewed.clear()
+        else:
+            self._previewed.discard(bridge.object_id(obj))
 
     def on_bind(self, obj, plan):
         """Mute the chosen keys (the result key plays them), remembering each one's mute and

@@ -42,6 +42,6 @@ from .objects import (EULER_MODES, add_mesh_object, basis_matrix, check_world_st
                       world_matrix, world_stretch)
 from .rollback import all_or_nothing
 from .scene import (call_later, changed_objects, file_mesh_objects, in_view, is_alive,
-                    is_render_depsgraph, is_rendering, kept_frame, lock_interface_for_render,
-                    mesh_objects, object_id, progress, ProgressDisplay, set_frame,
-                    set_frame_range, updated_objects)
+                    is_headless, is_render_depsgraph, is_rendering, kept_frame,
+                    lock_interface_for_render, mesh_objects, object_id, progress,
+                    ProgressDisplay, set_frame, set_frame_range, updated_objects)

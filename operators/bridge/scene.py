@@ -147,6 +147,11 @@ class ProgressDisplay:
             self.workspace.status_text_set(None)
 
 
+def is_headless():
+    """True in ``blender --background`` (scripts, bakes and renders from the command line)."""
+    return bool(bpy.app.background)
+
+
 def is_rendering():
     """True while a render job runs (frames are then evaluated for the picture)."""
     return bool(bpy.app.is_job_running("RENDER"))

@@ -50,6 +50,8 @@ OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THR
 GOALS = {
     "morph_frame_ms_100k": [("<=", 33.0)],
     "morph_blender_frame_ms_100k": [("<=", 40.0)],
+    # Issue 15: the live morph frame in Blender within 13 times Blender's linear frame.
+    "morph_blender_frame_over_linear_100k": [("<=", 13.0)],
     "morph_prepare_s_100k": [("<=", 3.0)],
     "morph_prepare_peak_mb_100k": [("<=", 500.0)],
     "edit_update_ms_100k": [("<=", 33.0)],
@@ -85,7 +87,9 @@ GOALS = {
 }
 BASELINES = {
     "morph_frame_ms_100k": ["linear_core_frame_ms_100k"],
-    "morph_blender_frame_ms_100k": ["linear_blender_frame_ms_100k"],
+    "morph_blender_frame_ms_100k": ["linear_blender_frame_ms_100k",
+                                    "morph_blender_solved_frame_ms_100k"],
+    "morph_preview_frame_ms_100k": ["morph_frame_ms_100k", "linear_core_frame_ms_100k"],
     "morph_blender_plan_check_ms_100k": ["morph_blender_frame_ms_100k"],
     "edit_update_ms_100k": ["laplacian_deform_ms_100k", "igl_arap_solve_ms_100k"],
     "edit_blender_update_ms_100k": ["laplacian_deform_ms_100k", "edit_update_ms_100k"],
@@ -104,6 +108,7 @@ BASELINES = {
     "morph_bind_peak_mb_1m": ["morph_bind_peak_mb_1m_baseline"],
     "morph_bind_retained_mb_1m": ["morph_bind_retained_mb_1m_baseline"],
     "morph_frame_ms_1m": ["linear_blender_frame_ms_1m", "morph_frame_ms_1m_baseline"],
+    "morph_preview_frame_ms_1m": ["morph_frame_ms_1m", "linear_blender_frame_ms_1m"],
     "pointcache_bake_peak_mb_1m_20": ["pointcache_bake_peak_mb_1m_20_baseline"],
     "cage_bind_s_200k": ["meshdeform_bind_s_200k"],
     "cage_green_bind_s_200k": ["meshdeform_bind_s_200k"],

@@ -4,12 +4,17 @@
   parts (the right-hand side ``plan.rhs(t)``, the positions: the rest of ``evaluate``, and a
   bare back-substitution of a Cholesky factor of the same Laplacian), numpy's linear blend of
   the keys as the baseline, and the N-way blend of two keys (``bind_blend``, 9 weight pairs);
+  the live morph's path table: ``plan.tabulate()`` once and a frame read from it
+  (``plan.preview(t)`` into a float32 array, the same 15 t), with its error in the notes;
 - memory (fresh processes): the resident-set peak growth of one ``bind`` (counts SuperLU's and
   CHOLMOD's C mallocs) and, for comparison, tracemalloc's peak (numpy and Python only);
 - Blender (a fresh bpy process, the add-on from this tree): the same mesh with shape keys Basis
   and Target; Blender's linear shape-key frame, then the live morph (Bind, factor keyed 0 -> 1
   over frames 1-100). A frame is ``scene.frame_set(f)`` (the frame_change_post handler writes
-  the morph) plus reading the evaluated mesh back.
+  the morph) plus reading the evaluated mesh back. Bind tabulates the path, so those frames
+  read the table; the same frames solved (the plan's table set aside) are the baseline
+  ``morph_blender_solved_frame_ms_100k``, and ``morph_blender_frame_over_linear_100k`` is the
+  live frame over Blender's linear one (issue 15: at most 13).
 
 One cProfile of ``plan.evaluate(0.5)`` goes to .bench/morph_evaluate_profile.txt.
 """
@@ -55,6 +60,20 @@ def core_part():
     out["linear_core_frame_ms_100k"] = P.stats(
         [P.ms(lambda t: (1.0 - t) * source + t * target, t)[0] for t in FRAME_TS])
     out.update(_frame_parts(plan, source, faces))
+    # The live morph's path table (what Bind in Blender adds): its build, a frame read from
+    # it, and how far those frames are from the solved ones.
+    tabulate_s, table = P.seconds(lambda: plan.tabulate(), 1)
+    out["morph_tabulate_s_100k"] = P.stats(tabulate_s)
+    frame = np.empty((len(source), 3), dtype=np.float32)
+    for t in WARMUP_TS:
+        plan.preview(t, frame)
+    out["morph_preview_frame_ms_100k"] = P.stats([P.ms(plan.preview, t, frame)[0]
+                                                  for t in FRAME_TS])
+    notes["table"] = {"intervals": table.count, "usable": int(table.usable.sum()),
+                      "mb": table.nbytes / 2**20, "checked_error_rel": table.checked_error,
+                      "error_rel": max(float(np.abs(plan.preview(t) - plan.evaluate(t)).max())
+                                       for t in FRAME_TS) / scale}
+    plan.table = None
     blend = morph.bind_blend(source, [target, source + 0.3 * np.sin(source[:, [2, 0, 1]])],
                              faces)
     for w in BLEND_WEIGHTS[:2]:
@@ -234,6 +253,20 @@ def blender_part(folder, ring=256, rows=391, live=True):
     out["morph_blender_handler_ms_100k"] = P.stats([1e3 * (b - a)
                                                     for a, b in zip(marks[0::2], marks[1::2])])
     out["morph_blender_readback_ms_100k"] = P.stats(readback)
+    out["morph_blender_frame_over_linear_100k"] = P.single(
+        out["morph_blender_frame_ms_100k"]["median"]
+        / out["linear_blender_frame_ms_100k"]["median"])
+    notes["table"] = None if plan.table is None else {
+        "intervals": plan.table.count, "usable": int(plan.table.usable.sum()),
+        "checked_error_rel": plan.table.checked_error}
+    # The same frames solved (the plan without its table), as before the table: the baseline.
+    table, plan.table = plan.table, None
+    try:
+        frames(BLENDER_WARMUP)
+        solved, _ = frames(BLENDER_FRAMES)
+    finally:
+        plan.table = table
+    out["morph_blender_solved_frame_ms_100k"] = P.stats(solved)
     # What each frame pays to know the plan is not stale (the keys' names: coordinates and
     # topology are checksummed only after the depsgraph reported a change of the object's
     # data), and what that full check costs.

@@ -7,7 +7,8 @@ plain `make bench`.
   loaded machine), the resident-set peak growth and what the plan keeps -- then the frame
   ``plan.evaluate(t)`` (median of 7), then a point-cache bake of 20 frames streamed through
   ``pointcache.PC2Writer``: its own peak, and the peak of bind and bake together from before
-  the bind (``pointcache_bake_peak_mb_1m_20``);
+  the bind (``pointcache_bake_peak_mb_1m_20``); then the live morph's path table
+  (``plan.tabulate()``, its size) and a frame read from it (``plan.preview(t)``, median of 7);
 - the same morph part on an older tree when ``LOGEXP_BENCH_BASELINE`` names one (a checkout of
   the code before a change): the ``*_baseline`` figures, the A/B of the same run;
 - Blender's linear shape-key frame on the same 1M tube (``bench.morph``'s Blender part);
@@ -89,8 +90,25 @@ def morph_part(folder, root=None, ring=RING, rows=ROWS):
              "morph_frame_ms_1m": P.stats(frames),
              "pointcache_bake_only_peak_mb_1m_20": P.single(baked["peak_mb"]),
              "pointcache_bake_peak_mb_1m_20": P.single(whole)}
-    return {"stats": stats, "notes": {"vertices": len(source), "triangles": len(faces),
-                                      "backend": plan.solver_backend, "core": where}}
+    notes = {"vertices": len(source), "triangles": len(faces),
+             "backend": plan.solver_backend, "core": where}
+    if hasattr(plan, "tabulate"):  # the live morph's path table (not in older trees)
+        t0 = time.perf_counter()
+        table = plan.tabulate()
+        stats["morph_tabulate_s_1m"] = P.stats([time.perf_counter() - t0])
+        if table is not None:
+            out = np.empty((len(source), 3), dtype=np.float32)
+            plan.preview(0.5, out)
+            stats["morph_preview_frame_ms_1m"] = P.stats(
+                [P.ms(plan.preview, t, out)[0] for t in FRAME_TS])
+            stats["morph_table_mb_1m"] = P.single(table.nbytes / 2**20)
+            size = float(np.linalg.norm(np.ptp(source, axis=0)))
+            notes["table"] = {
+                "intervals": table.count, "usable": int(table.usable.sum()),
+                "checked_error_rel": table.checked_error,
+                "error_rel": max(float(np.abs(plan.preview(t) - plan.evaluate(t)).max())
+                                 for t in FRAME_TS[:3]) / size}
+    return {"stats": stats, "notes": notes}
 
 
 def cage_part(folder, rings=CAGE_RINGS, segments=CAGE_SEGMENTS):

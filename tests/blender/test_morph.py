@@ -74,6 +74,21 @@ def test_rendering_an_animation_with_a_live_morph(blender, tmp_path):
     np.testing.assert_allclose(out["end"], out["target"], atol=F32_TOL * bbox(out["target"]))
 
 
+def test_viewport_frames_read_the_path_table_and_renders_solve(blender):
+    """Issue 15's live frame: a viewport frame reads the morph's path table
+    (core.morph.MorphPlan.tabulate), the solved frame to within 1e-6 of the size (the core's
+    test_morph_table.py holds that bound); a render of that frame solves it again."""
+    out = blender.run("morph.viewport_frames_read_the_path_table")
+    assert out["ret"] == ["FINISHED"], out["msg"]
+    assert out["tabulated_at_bind"] is True and out["usable"]
+    assert 0.0 < out["factor"] < 1.0
+    assert out["calls"]["preview"] == 1  # the viewport frame was read from the table
+    np.testing.assert_array_equal(out["key"], out["read"])  # the key holds the table's frame
+    scale = bbox(out["core"])
+    np.testing.assert_allclose(out["key"], out["core"], atol=1e-6 * scale)
+    assert out["calls"]["evaluate"] >= 1  # the render solved the frame
+
+
 def test_show_distortion_paints_stretched_faces(blender):
     out = blender.run("morph.show_distortion_paints_stretched_faces")
     assert out["ret"] == ["FINISHED"], out["msg"]

@@ -139,6 +139,39 @@ def render_live_morph(out):
     return {"files": files, "end": evaluated(obj), "target": B}
 
 
+def viewport_frames_read_the_path_table():
+    """A viewport frame reads the path table (from the command line made by the first one,
+    Bind's own); a render of that frame solves it."""
+    obj, X, B = make_bar()
+    ret, msg = bind(obj)
+    key_factor(obj)
+    plan = addon.morph_live.runtime.get_plan(obj)
+    tabulated_at_bind = plan.tabulated
+    calls = {"preview": 0, "evaluate": 0}
+
+    def counted(name):
+        method = getattr(plan, name)
+
+        def call(*args, **kwargs):
+            calls[name] += 1
+            return method(*args, **kwargs)
+        return call
+
+    plan.preview = counted("preview")
+    bpy.context.scene.frame_set(12)
+    factor = obj.logexp_morph.factor
+    key = addon.bridge.key_positions(obj, obj.logexp_morph.result_key)
+    read = plan.table.read(factor) if plan.table is not None else None
+    plan.evaluate = counted("evaluate")
+    scene.workbench_camera((0, -12, 0), (90, 0, 0), 32)
+    bpy.ops.render.render(write_still=False)
+    return {"ret": ret, "msg": msg, "factor": factor, "calls": calls,
+            "tabulated_at_bind": tabulated_at_bind,
+            "usable": plan.table is not None and bool(plan.table.usable.all()), "key": key,
+            "read": None if read is None else read.tolist(),
+            "core": core_plan(obj, X, B).evaluate(factor)}
+
+
 def show_distortion_paints_stretched_faces():
     obj, X, B = make_bar()
     stretch = obj.shape_key_add(name="Stretch", from_mix=False)
