@@ -1010,10 +1010,11 @@ class PathTable:
               or not out.flags.c_contiguous):
             raise ValueError(f"out: expected a C-contiguous float32 array of shape "
                              f"{self._source.shape}, got {out.dtype} {out.shape}")
-        # One pass over the six snapshots (a matrix-vector product): 8.8 against 25 ms at 1M
-        # vertices for six separate scaled additions.
+        # One pass over the six snapshots: 0.9 ms at 100k vertices, 14.5 at 1M (six separate
+        # scaled additions: 25 ms at 1M). einsum, not BLAS: np.dot took 0.5 ms on an idle
+        # machine but 8.0 ms on a loaded one (its threads wait for a core), einsum 0.9.
         block = self._offsets[start:start + _STENCIL].reshape(_STENCIL, -1)
-        np.dot(w, block, out=out.reshape(-1))
+        np.einsum("j,jk->k", w, block, out=out.reshape(-1))
         out += self._source
         return out
 

@@ -242,6 +242,22 @@ class MorphRuntime(live.Runtime):
         self._previewed.discard(uid)
         return self.evaluate(obj, plan=plan, inputs=inputs, depsgraph=depsgraph)
 
+    def playback(self, obj):
+        """How the bound plan's viewport frames are made, for the panel ("" when unbound)."""
+        plan = self.cached(obj) if self.settings(obj).bound else None
+        if plan is None or not hasattr(plan, "tabulated"):
+            return ""
+        table = plan.table
+        if table is None:
+            if not plan.tabulated:
+                return "Viewport: frames solved until the path table is made"
+            return "Viewport: every frame solved (path constraints or a large mesh)"
+        share = int(table.usable.sum())
+        if share == table.count:
+            return f"Viewport: read from {table.count + 1} solved factors; renders solve"
+        return (f"Viewport: read from {table.count + 1} solved factors on {share} of "
+                f"{table.count} intervals, solved on the rest; renders solve")
+
     def final_due(self, obj, depsgraph):
         """A render of a frame the viewport shows from the path table solves it."""
         return (bridge.is_render_depsgraph(depsgraph)

@@ -150,6 +150,9 @@ class LOGEXP_PT_morph(_MeshToolPanel, bpy.types.Panel):
             draw_list(layout, "LOGEXP_UL_blend_keys", s, "blend_keys", "blend_index",
                       "morph_blend_key", rows=3)
         draw_bind(layout, morph_live.runtime, obj)
+        playback = morph_live.runtime.playback(obj)
+        if playback:
+            layout.label(text=playback, icon="PLAY")
         box = layout.box()
         box.label(text="Bake")
         col = split_column(box)

@@ -87,6 +87,9 @@ def test_viewport_frames_read_the_path_table_and_renders_solve(blender):
     scale = bbox(out["core"])
     np.testing.assert_allclose(out["key"], out["core"], atol=1e-6 * scale)
     assert out["calls"]["evaluate"] >= 1  # the render solved the frame
+    # The panel says where the viewport's frames come from.
+    assert out["playback"] == (f"Viewport: read from {out['intervals'] + 1} solved factors; "
+                               "renders solve")
 
 
 def test_show_distortion_paints_stretched_faces(blender):

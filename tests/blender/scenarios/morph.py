@@ -163,10 +163,12 @@ def viewport_frames_read_the_path_table():
     key = addon.bridge.key_positions(obj, obj.logexp_morph.result_key)
     read = plan.table.read(factor) if plan.table is not None else None
     plan.evaluate = counted("evaluate")
+    playback = addon.morph_live.runtime.playback(obj)
     scene.workbench_camera((0, -12, 0), (90, 0, 0), 32)
     bpy.ops.render.render(write_still=False)
     return {"ret": ret, "msg": msg, "factor": factor, "calls": calls,
-            "tabulated_at_bind": tabulated_at_bind,
+            "tabulated_at_bind": tabulated_at_bind, "playback": playback,
+            "intervals": plan.table.count if plan.table is not None else None,
             "usable": plan.table is not None and bool(plan.table.usable.all()), "key": key,
             "read": None if read is None else read.tolist(),
             "core": core_plan(obj, X, B).evaluate(factor)}
