@@ -490,7 +490,9 @@ class PoissonPlan:
         R = R.astype(np.float32, copy=False)
         delta = (omega - last_omega).astype(np.float32)
         if np.any(delta):
-            turn = delta.T @ self._weights_t32()
+            # einsum, not BLAS: for one handle this outer product took 0.09 against 0.60 ms
+            # (BLAS's threads, on a machine running something else).
+            turn = np.einsum("hc,hn->cn", delta, self._weights_t32())
             pending = turn if pending is None else arap.after(turn, pending)
         for _ in range(iterations):
             if pending is not None:
