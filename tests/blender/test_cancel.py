@@ -74,3 +74,15 @@ def test_esc_while_the_core_runs_on_the_worker_stops_the_job(blender, tmp_path):
     assert out["worker"] is True
     assert out["rest_cages_set"] == 0  # the runtime kept nothing of the cancelled build
     assert out["bound"] is False
+
+
+def test_bind_in_the_interface_makes_the_path_table_and_esc_stops_it(blender, tmp_path):
+    """In the interface a morph's Bind also makes the path table its viewport frames read
+    (core.morph.MorphPlan.tabulate), each snapshot a progress step; Esc during it cancels the
+    whole Bind and changes nothing. (Headless, the table waits for the first viewport frame.)"""
+    out = blender.run("cancel.morph_bind_in_the_interface", path=str(tmp_path / "shot.blend"))
+    done, stopped = out["finished"], out["cancelled"]
+    assert done["ret"] == ["FINISHED"] and done["tabulated"] and done["table"], done
+    assert done["table_steps"] >= 30  # one progress step per snapshot (33 or more)
+    assert stopped["ret"] == ["CANCELLED"] and stopped["cancelled_report"], stopped
+    assert stopped["unchanged"] and 0 < stopped["table_steps"] < done["table_steps"], stopped

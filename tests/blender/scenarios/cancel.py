@@ -286,3 +286,40 @@ def stepwise_bind_on_a_worker(path, cancel):
         out["stepwise"] = job.result.evaluate(V * 1.1)
         out["whole"] = whole.evaluate(V * 1.1)
     return out
+
+
+def morph_bind_in_the_interface(path):
+    """Bind as in the interface (not headless): the path table is made inside the bind, with
+    its progress; Esc while it is made cancels the bind and changes nothing."""
+    morph_setup()(path)
+    headless = addon.bridge.is_headless
+    addon.bridge.is_headless = lambda: False
+    try:
+        out = {}
+        for label, cancel_from in (("finished", None), ("cancelled", 0.8)):
+            bpy.ops.wm.open_mainfile(filepath=path)
+            obj = bpy.data.objects["Bar"]
+            select_only(obj)
+            before = state(obj)
+            seen = []
+
+            def listener(job, cancel_from=cancel_from):
+                seen.append(job.fraction)
+                if cancel_from is not None and job.fraction >= cancel_from:
+                    job.cancel()
+
+            addon.jobs.listeners.append(listener)
+            try:
+                ret, msg, printed = run_op_reporting(bpy.ops.logexp.morph_bind)
+            finally:
+                addon.jobs.listeners.remove(listener)
+            plan = addon.morph_live.runtime.cached(obj) if obj.logexp_morph.bound else None
+            out[label] = {"ret": ret, "steps": len(seen),
+                          "table_steps": sum(0.64 < f < 1.0 for f in seen),
+                          "tabulated": plan is not None and plan.tabulated,
+                          "table": plan is not None and plan.table is not None,
+                          "cancelled_report": "cancelled: nothing was changed" in printed,
+                          "unchanged": state(obj) == before}
+    finally:
+        addon.bridge.is_headless = headless
+    return out
