@@ -77,7 +77,6 @@ class EditRuntime(live.Runtime):
     def __init__(self):
         super().__init__()
         self._quality = {}
-        self._settling = set()
         self._settle_callback = self._settle  # one object, so a timer can be moved on
         self._frames = {}  # object id -> the world stretch the plan was built in
 
@@ -244,22 +243,15 @@ class EditRuntime(live.Runtime):
             and not bridge.is_render_depsgraph(depsgraph) \
             and self.live_iterations(obj) is not None
         X = self.evaluate(obj, inputs=inputs, live_quality=quick, depsgraph=depsgraph)
+        self.shown_live(obj, quick)
         if quick:
-            self._settling.add(bridge.object_id(obj))
             bridge.call_later(self._settle_callback, SETTLE_SECONDS)
-        else:
-            self._settling.discard(bridge.object_id(obj))
         return X
-
-    def final_due(self, obj, depsgraph):
-        """A render of a frame the viewport shows at live quality solves it again, final."""
-        return (bridge.is_render_depsgraph(depsgraph)
-                and bridge.object_id(obj) in self._settling)
 
     def _settle(self):
         """Timer: the controls have been still, so solve the shown frames at final quality.
         Objects whose inputs changed since are left to their next update."""
-        uids, self._settling = self._settling, set()
+        uids, self._live_shown = self._live_shown, set()
         for uid in uids:
             obj = live.tracked(uid)
             if obj is None or not obj.logexp_edit.bound:

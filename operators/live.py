@@ -354,6 +354,9 @@ class Runtime:
         self._stale = {}  # object -> the message of a costly part found changed
         self._wrote = set()  # objects this tool wrote since the last depsgraph update
         self._checked = None  # the object ``apply`` has just checked
+        # Objects whose result key holds a viewport-quality frame (``shown_live``), which a
+        # render solves again (``final_due``); a tool's settle pass takes them (edit).
+        self._live_shown = set()
 
     # ------------------------------------------------------------ what a tool supplies
 
@@ -420,10 +423,21 @@ class Runtime:
     def note(self, obj):
         return ""
 
+    def shown_live(self, obj, cheaper):
+        """Record whether the frame ``evaluate_live`` just made for ``obj`` is of a cheaper,
+        viewport-only quality (``final_due``)."""
+        uid = bridge.object_id(obj)
+        if cheaper:
+            self._live_shown.add(uid)
+        else:
+            self._live_shown.discard(uid)
+
     def final_due(self, obj, depsgraph):
         """True when the key holds a cheaper quality than ``depsgraph`` (a render's) needs,
-        so unchanged inputs must still be evaluated again."""
-        return False
+        so unchanged inputs must still be evaluated again: a render of a frame the viewport
+        shows at its cheaper quality (``shown_live``) solves it."""
+        return (bridge.is_render_depsgraph(depsgraph)
+                and bridge.object_id(obj) in self._live_shown)
 
     def on_bind(self, obj, plan):
         pass
@@ -458,10 +472,12 @@ class Runtime:
             self._dirty.clear()
             self._stale.clear()
             self._wrote.clear()
+            self._live_shown.clear()
         else:
             for state in (self._plans, self._status, self._stale):
                 state.pop(bridge.object_id(obj), None)
             self._dirty.discard(bridge.object_id(obj))
+            self._live_shown.discard(bridge.object_id(obj))
             invalidate(self.tool, obj)
 
     # ------------------------------------------------------------ what the plan is from

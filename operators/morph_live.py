@@ -27,10 +27,7 @@ class MorphRuntime(live.Runtime):
     not_mesh_hint = ": morphing works on mesh shape keys"
     edit_mode_message = "Leave Edit Mode first: shape keys are written back when it ends"
 
-    def __init__(self):
-        super().__init__()
-        self._previewed = set()  # objects whose result key holds a frame read from the table
-        self._solve_frames = False  # within ``solving_frames``
+    _solve_frames = False  # within ``solving_frames``
 
     @contextlib.contextmanager
     def solving_frames(self):
@@ -119,7 +116,7 @@ class MorphRuntime(live.Runtime):
         interpolation = INTERPOLATION[settings.interpolation]
         area_weighting, turns = settings.area_weighting, settings.turns
         # In the interface Bind also tabulates the path the viewport's frames read
-        # (``MorphPlan.tabulate``: about 40 % of a bind more, with its progress; Esc stops it
+        # (``MorphPlan.tabulate``: about a third of a bind more, with its progress; Esc stops it
         # like the bind). From the command line (bakes, renders) frames are solved, so the
         # table waits for the first viewport frame that would read it (``evaluate_live``).
         tabulate = not (bridge.is_headless() or bridge.is_rendering() or self._solve_frames)
@@ -231,15 +228,14 @@ class MorphRuntime(live.Runtime):
         factor (``MorphPlan.preview``: within 1e-6 of the mesh's size of the solve, in the
         float32 Blender stores); renders, N-way blends and factors outside [0, 1] solve."""
         plan = self.get_plan(obj)
-        uid = bridge.object_id(obj)
         viewport = (inputs[0] == "factor" and not bridge.is_rendering()
                     and not bridge.is_render_depsgraph(depsgraph))
         if viewport and not plan.tabulated and not self._solve_frames:
             plan.tabulate()  # the first viewport frame of a plan bound from the command line
-        if viewport and plan.table is not None and plan.table.covers(inputs[1]):
-            self._previewed.add(uid)
+        read = viewport and plan.table is not None and plan.table.covers(inputs[1])
+        self.shown_live(obj, read)  # a render of a frame read from the table solves it
+        if read:
             return plan.preview(inputs[1])
-        self._previewed.discard(uid)
         return self.evaluate(obj, plan=plan, inputs=inputs, depsgraph=depsgraph)
 
     def playback(self, obj):
@@ -257,18 +253,6 @@ class MorphRuntime(live.Runtime):
             return f"Viewport: read from {table.count + 1} solved factors; renders solve"
         return (f"Viewport: read from {table.count + 1} solved factors on {share} of "
                 f"{table.count} intervals, solved on the rest; renders solve")
-
-    def final_due(self, obj, depsgraph):
-        """A render of a frame the viewport shows from the path table solves it."""
-        return (bridge.is_render_depsgraph(depsgraph)
-                and bridge.object_id(obj) in self._previewed)
-
-    def forget(self, obj=None):
-        super().forget(obj)
-        if obj is None:
-            self._previewed.clear()
-        else:
-            self._previewed.discard(bridge.object_id(obj))
 
     def on_bind(self, obj, plan):
         """Mute the chosen keys (the result key plays them), remembering each one's mute and
