@@ -1000,16 +1000,13 @@ class PathTable:
 
     def read(self, t, out=None):
         """Interpolated positions (n, 3) float32 at factor t (``covers(t)`` must hold), into
-        ``out`` when given."""
+        ``out`` when given (``_frame_buffer``)."""
         i = min(int(t * self.count), self.count - 1)
         start = min(max(i - 2, 0), self.count + 1 - _STENCIL)
         w = _lagrange_weights(t * self.count - start).astype(np.float32)
         if out is None:
             out = np.empty_like(self._source)
-        elif (out.shape != self._source.shape or out.dtype != np.float32
-              or not out.flags.c_contiguous):
-            raise ValueError(f"out: expected a C-contiguous float32 array of shape "
-                             f"{self._source.shape}, got {out.dtype} {out.shape}")
+        _frame_buffer(out, len(self._source))
         # One pass over the six snapshots: 0.9 ms at 100k vertices, 14.5 at 1M (six separate
         # scaled additions: 25 ms at 1M). einsum, not BLAS: np.dot took 0.5 ms on an idle
         # machine but 8.0 ms on a loaded one (its threads wait for a core), einsum 0.9.
@@ -1018,6 +1015,14 @@ class PathTable:
         out += self._source
         return out
 
+
+def _frame_buffer(out, n):
+    """``out`` if it is a C-contiguous (n, 3) float32 array to write a frame into, else
+    ValueError."""
+    if out.shape != (n, 3) or out.dtype != np.float32 or not out.flags.c_contiguous:
+        raise ValueError(f"out: expected a C-contiguous float32 array of shape ({n}, 3), got "
+                         f"{out.dtype} {out.shape}")
+    return out
 
 
 class MorphPlan:
@@ -1131,9 +1136,9 @@ class MorphPlan:
         ``max_bytes``. ``tolerance``: the largest interpolation error allowed, as a fraction
         of the source's bounding-box diagonal; intervals estimated over it are solved at each
         factor. ``tabulated`` is True from the first call. ``progress(fraction)`` is called
-        after each snapshot. ``intervals``: the
-        number of intervals, instead of one for the largest turn (``TABLE_SPAN``). Returns the
-        ``PathTable``, or None (and ``preview`` solves every frame)."""
+        after each snapshot. ``intervals``: the number of intervals, instead of one for the
+        largest turn (``TABLE_SPAN``). Returns the ``PathTable``, or None (and ``preview``
+        solves every frame)."""
         self.table, self.tabulated = None, True
         rb = self._rebuild
         if rb.hard or rb.soft or self._barycenter_paths:
@@ -1185,12 +1190,16 @@ class MorphPlan:
     def preview(self, t, out=None):
         """Positions (n, 3) at factor t for a viewport frame: read from the path table
         (``tabulate``) where it holds t, as float32 within the table's tolerance of
-        ``evaluate(t)``; else ``evaluate(t)`` itself. ``out``: an (n, 3) float32 array to
-        read into."""
+        ``evaluate(t)``; else ``evaluate(t)`` itself (float64, or rounded into ``out``).
+        ``out``: a C-contiguous (n, 3) float32 array to read into; it is returned."""
         t = float(t)
         if self.table is not None and self.table.covers(t):
             return self.table.read(t, out)
-        return self.evaluate(t)
+        X = self.evaluate(t)
+        if out is None:
+            return X
+        np.copyto(_frame_buffer(out, len(X)), X)
+        return out
 
 
 def bind(source, target, faces, *, interpolation="logexp", area_weighting=True,

@@ -123,6 +123,7 @@ def test_cli_morph_bakes_both_ways(blender, tmp_path):
                       out_bad=str(tmp_path / "bad.blend"))
     assert out["rc"] == [0, 0, 0, 1]
     assert all(out["outputs"])
+    assert out["tables"] == 0  # the bake solved its frames: no path table was made first
     scale = bbox(out["core_half"])
     np.testing.assert_allclose(out["cache_mid"], out["core_f3"], atol=F32_TOL * scale)
     np.testing.assert_allclose(out["inb_mid"], out["core_half"], atol=F32_TOL * scale)

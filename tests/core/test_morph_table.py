@@ -119,3 +119,8 @@ def test_preview_reads_into_a_given_array():
     np.testing.assert_array_equal(out, plan.preview(0.37))
     with pytest.raises(ValueError, match="C-contiguous float32"):
         plan.preview(0.37, np.empty((len(V), 3)))  # float64: refused, not silently copied
+    # A factor the table does not hold is solved, and rounded into the same array.
+    assert plan.preview(1.5, out) is out
+    np.testing.assert_array_equal(out, plan.evaluate(1.5).astype(np.float32))
+    with pytest.raises(ValueError, match="C-contiguous float32"):
+        plan.preview(1.5, np.empty((len(V), 3)))

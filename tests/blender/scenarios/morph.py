@@ -233,8 +233,18 @@ def cli_morph_bakes(src, out_cache, out_inb, out_nway, out_bad):
     faces = addon.bridge.triangles(obj.data)
     plan = addon.core_morph.bind(X, B, faces)
     two_key = ["morph", "--input", src, "--object", "Bar", "--source", "Basis"]
-    rc_cache = cli.main(two_key + ["--target", "Bend", "--frames", "1:5", "--bake", "pointcache",
-                                   "--output", out_cache])
+    tabulate, tables = addon.core_morph.MorphPlan.tabulate, []
+
+    def counted(plan, *args, **kwargs):
+        tables.append(1)
+        return tabulate(plan, *args, **kwargs)
+
+    addon.core_morph.MorphPlan.tabulate = counted  # a command-line bake makes no path table
+    try:
+        rc_cache = cli.main(two_key + ["--target", "Bend", "--frames", "1:5", "--bake",
+                                       "pointcache", "--output", out_cache])
+    finally:
+        addon.core_morph.MorphPlan.tabulate = tabulate
     bpy.context.scene.frame_set(3)
     obj = bpy.data.objects["Bar"]
     f3 = obj.logexp_morph.factor
@@ -250,7 +260,7 @@ def cli_morph_bakes(src, out_cache, out_inb, out_nway, out_bad):
     nway_cache, nway_start = scene.mesh_cache_frames(bpy.data.objects["Bar"])
     nway_core = addon.core_morph.bind_blend(X, [B], faces).evaluate(np.array([0.5]))
     rc_bad = cli.main(two_key + ["--target", "Nope", "--output", out_bad])
-    return {"rc": [rc_cache, rc_inb, rc_nway, rc_bad], "f3": f3,
+    return {"rc": [rc_cache, rc_inb, rc_nway, rc_bad], "f3": f3, "tables": len(tables),
             "cache_mid": cache_mid, "core_f3": plan.evaluate(f3),
             "inb_mid": inb_mid, "core_half": plan.evaluate(0.5),
             "nway_cache": nway_cache, "nway_start": nway_start, "nway_core": nway_core,
