@@ -8,6 +8,7 @@ environment, else ``min(2, cores)`` (more threads measured no faster on the per-
 which is bound by memory).
 """
 
+import contextlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -79,3 +80,22 @@ def map_chunks(func, n, chunk_size, threads=None, progress=None):
         for future, size in pending:
             future.result()
             finished(size)
+
+
+@contextlib.contextmanager
+def one_blas_thread():
+    """BLAS and LAPACK on one thread inside the block, for work whose parallelism is our own
+    workers (``map_chunks``): OpenBLAS's threads beside them, or called from two workers at
+    once, measured up to twice the CPU time for the same products. Process-wide while it
+    lasts; needs the threadpoolctl package (bundled with the extension), and does nothing
+    without it."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        yield
+        return
+    limiter = threadpool_limits(1, user_api="blas")
+    try:
+        yield
+    finally:
+        limiter.restore_original_limits()

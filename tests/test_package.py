@@ -23,15 +23,18 @@ PLATFORMS = ["linux-x64", "linux-arm64", "windows-x64", "windows-arm64", "macos-
              "macos-x64"]
 # Measured on PyPI with `pip download --platform ...` (see blender_manifest.toml): the
 # distributions each platform gets, per Python ("3.11": Blender 4.5 LTS, "3.13": 5.1+).
-FULL = {"scipy", "libigl", "cholespy"}
+# threadpoolctl is pure Python: one wheel in every zip.
+FULL = {"scipy", "libigl", "cholespy", "threadpoolctl"}
 EXPECTED = {
     "linux-x64": {"3.11": FULL, "3.13": FULL},
     "windows-x64": {"3.11": FULL, "3.13": FULL},
     "macos-arm64": {"3.11": FULL, "3.13": FULL},
-    "linux-arm64": {"3.11": {"scipy", "libigl"}, "3.13": {"scipy", "libigl"}},
-    "windows-arm64": {"3.11": {"scipy"}, "3.13": {"scipy"}},
-    # Blender 5.x no longer runs on Intel Macs: 4.5 LTS's Python only.
-    "macos-x64": {"3.11": FULL},
+    "linux-arm64": {"3.11": {"scipy", "libigl", "threadpoolctl"},
+                    "3.13": {"scipy", "libigl", "threadpoolctl"}},
+    "windows-arm64": {"3.11": {"scipy", "threadpoolctl"}, "3.13": {"scipy", "threadpoolctl"}},
+    # Blender 5.x no longer runs on Intel Macs: 4.5 LTS's Python only; the pure wheel counts
+    # for 3.13 too, but a macos-x64 Blender never runs 3.13.
+    "macos-x64": {"3.11": FULL, "3.13": {"threadpoolctl"}},
 }
 DEV_TREE = ("tests/", "tools/", "scripts/", "docs/", "requirements/", "dist/", "out/",
             ".venv", ".bench/", ".ci/")
@@ -39,8 +42,10 @@ DEV_FILES = ("Makefile", "pyproject.toml", "README.md", ".gitignore")
 
 
 def pythons(wheel: str) -> set[str]:
-    """Python versions (of 3.11 and 3.13) a CPython wheel installs into."""
+    """Python versions (of 3.11 and 3.13) a wheel installs into."""
     py_tag, abi_tag = os.path.basename(wheel)[: -len(".whl")].split("-")[-3:-1]
+    if py_tag == "py3":
+        return {"3.11", "3.13"}
     tag = int(py_tag[3:])
     if abi_tag == "abi3":
         return {v for v in ("3.11", "3.13") if int(v[2:]) >= tag}
@@ -77,7 +82,7 @@ def test_manifest_wheels_per_platform(platform):
 
 def test_every_manifest_wheel_belongs_to_one_listed_platform():
     for wheel in harness.manifest()["wheels"]:
-        assert harness.wheel_platform(wheel) in PLATFORMS, wheel
+        assert harness.wheel_platform(wheel) in PLATFORMS + ["any"], wheel
 
 
 def test_wheel_platform_reading():
@@ -88,8 +93,9 @@ def test_wheel_platform_reading():
     assert harness.wheel_platform("a-1-cp311-cp311-win_arm64.whl") == "windows-arm64"
     assert harness.wheel_platform("a-1-cp311-cp311-macosx_12_0_arm64.whl") == "macos-arm64"
     assert harness.wheel_platform("a-1-cp311-cp311-macosx_10_14_x86_64.whl") == "macos-x64"
+    assert harness.wheel_platform("a-1-py3-none-any.whl") == "any"
     with pytest.raises(ValueError, match="unknown platform"):
-        harness.wheel_platform("a-1-py3-none-any.whl")
+        harness.wheel_platform("a-1-cp311-cp311-freebsd_14_0_amd64.whl")
 
 
 @pytest.mark.parametrize("platform", PLATFORMS)
@@ -97,7 +103,7 @@ def test_zip_carries_exactly_its_platforms_wheels(platform):
     names = zip_listing(platform)
     wheels = sorted(n for n in names if n.endswith(".whl"))
     assert wheels == sorted(w.removeprefix("./") for w in harness.platform_wheels(platform))
-    foreign = [w for w in wheels if harness.wheel_platform(w) != platform]
+    foreign = [w for w in wheels if harness.wheel_platform(w) not in (platform, "any")]
     assert not foreign, "{} carries wheels of other platforms: {}".format(platform, foreign)
     assert not [w for w in wheels if "numpy" in w.lower()], "never bundle numpy"
 

@@ -68,8 +68,11 @@ def pip_args_for_wheel(filename: str) -> list[str]:
     else:
         fail("not a wheel filename: " + filename)
     py_tag = py_tag.split(".")[0]
+    if (abi_tag, plat_tag) == ("none", "any"):  # pure Python: the same file everywhere
+        return ["--no-deps", "--only-binary=:all:",
+                "{}=={}".format(dist.replace("_", "-"), version)]
     if not py_tag.startswith("cp"):
-        fail("only CPython wheels are handled here: " + filename)
+        fail("only CPython and pure-Python wheels are handled here: " + filename)
     digits = py_tag[2:]
     args = [
         "--no-deps",

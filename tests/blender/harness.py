@@ -73,8 +73,11 @@ def wheel_platform(filename: str) -> str:
     """The Blender platform a wheel is for, read from its filename's platform tag (an
     independent reading of PEP 425 tags, not Blender's own): "linux-x64" for
     ``manylinux_2_28_x86_64``, "windows-arm64" for ``win_arm64``, "macos-arm64" for
-    ``macosx_12_0_arm64``."""
+    ``macosx_12_0_arm64``; "any" for a pure-Python wheel (``none-any``), which every
+    platform's zip carries."""
     tag = os.path.basename(filename)[: -len(".whl")].split("-")[-1].split(".")[0]
+    if tag == "any":
+        return "any"
     if tag.startswith(("manylinux", "musllinux", "linux")):
         system = "linux"
     elif tag.startswith("win"):
@@ -93,7 +96,7 @@ def wheel_platform(filename: str) -> str:
 def platform_wheels(platform: str = "") -> list[str]:
     """The manifest's wheels for `platform` (default: this machine's)."""
     platform = platform or this_platform()
-    return [w for w in manifest()["wheels"] if wheel_platform(w) == platform]
+    return [w for w in manifest()["wheels"] if wheel_platform(w) in (platform, "any")]
 
 
 def zip_path(platform: str = "") -> str:

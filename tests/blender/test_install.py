@@ -25,6 +25,9 @@ def expected_wheels() -> dict[str, str]:
     best: dict[str, tuple[int, str]] = {}
     for wheel in harness.platform_wheels():
         dist, version, py_tag, abi_tag = wheel_tags(wheel)
+        if (py_tag, abi_tag) == ("py3", "none"):  # pure Python: any Python 3
+            best.setdefault(dist, (3, version))
+            continue
         tag_version = int(py_tag[2:3]) * 100 + int(py_tag[3:])
         if abi_tag == "abi3" and tag_version <= here:
             rank = 1
@@ -53,8 +56,8 @@ def test_zip_contents(extension_zip):
 
 
 def test_wheels_cover_this_python():
-    assert set(expected_wheels()) == {"scipy", "libigl", "cholespy"}, (
-        "the manifest has no scipy, libigl and cholespy wheel for Python " + PY)
+    assert set(expected_wheels()) == {"scipy", "libigl", "cholespy", "threadpoolctl"}, (
+        "the manifest has no scipy, libigl, cholespy and threadpoolctl wheel for Python " + PY)
 
 
 def test_installed_files(blender):
@@ -63,7 +66,7 @@ def test_installed_files(blender):
     site = blender.site_packages(PY)
     assert os.path.isdir(site), "Blender did not install the wheels into " + site
     installed = set(os.listdir(site))
-    for module in ("scipy", "igl", "cholespy"):
+    for module in ("scipy", "igl", "cholespy", "threadpoolctl.py"):
         assert module in installed, "{} missing from {} ({})".format(
             module, site, sorted(installed))
     for dist, version in expected_wheels().items():
@@ -93,6 +96,9 @@ def test_bundled_wheels_import_in_blender(blender):
     assert os.path.realpath(result["scipy"][1]).startswith(site + os.sep), result
     assert os.path.realpath(result["igl"]).startswith(site + os.sep), result
     assert os.path.realpath(result["cholespy"]).startswith(site + os.sep), result
+    assert os.path.realpath(result["threadpoolctl"]).startswith(site + os.sep), result
+    # It finds the BLAS Blender's numpy runs on, and the cage bind's limit takes hold there.
+    assert result["blas_threads_limited"] == [1] * len(result["blas_threads_limited"]) != []
     assert result["backend"] == "cholesky"  # the bundled solver is the one in use
     assert result["row_sums"] < 1e-9
 

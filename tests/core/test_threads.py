@@ -1,4 +1,5 @@
-"""core.threads: the worker count the add-on preference sets wins over the environment."""
+"""core.threads: the worker count the add-on preference sets wins over the environment; BLAS
+held to one thread while our own workers run."""
 
 import pytest
 
@@ -26,3 +27,18 @@ def test_set_count_overrides_the_environment_and_zero_restores_it(monkeypatch):
 def test_set_count_refuses_what_is_no_count(bad):
     with pytest.raises(ValueError, match="whole number"):
         threads.set_count(bad)
+
+
+def test_one_blas_thread_limits_and_restores():
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+
+    def blas():
+        return [p["num_threads"] for p in threadpoolctl.threadpool_info()
+                if p["user_api"] == "blas"]
+
+    before = blas()
+    if not before:
+        pytest.skip("no BLAS library that threadpoolctl knows is loaded")
+    with threads.one_blas_thread():
+        assert blas() == [1] * len(before)
+    assert blas() == before

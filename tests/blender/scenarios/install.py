@@ -39,6 +39,11 @@ def bundled_wheels_import():
     import igl
     import scipy
     import scipy.sparse.linalg  # noqa: F401
+    import threadpoolctl
+
+    with addon.threads.one_blas_thread():
+        limited = [pool["num_threads"] for pool in threadpoolctl.threadpool_info()
+                   if pool["user_api"] == "blas"]
 
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
     f = np.array([[0, 1, 2], [2, 1, 3]])
@@ -48,6 +53,8 @@ def bundled_wheels_import():
         "igl": igl.__file__,
         "libigl_version": importlib.metadata.version("libigl"),
         "cholespy": cholespy.__file__,
+        "threadpoolctl": threadpoolctl.__file__,
+        "blas_threads_limited": limited,
         "backend": addon.solve.DirichletSolver(-lap, [0]).backend,
         "row_sums": np.abs(np.asarray(lap.sum(axis=1))).max(),
         "site": [p for p in sys.path if "extensions" in p],
