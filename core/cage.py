@@ -7,11 +7,11 @@ Methods
 -------
 ``"mvc"``: mean value coordinates (Ju, Schaefer and Warren 2005; closed forms in
 ``cage_mvc``). Linear precision: an affine map of the cage moves every point by exactly that
-map. A frame is one matrix product ``W^T V'`` with the dense (nv, n) weights, stored as
-float32 and applied to the pose's residual from its best affine fit (``_LinearPlan``): exact
-for affine moves, otherwise within ~1e-7 of the cage size, which is the rounding of the float32
-positions Blender stores (measured on the bench's 100k points: edge-length noise 1.3e-4 at the
-tiniest edges against 1.8e-4 from rounding the float64 result to float32).
+map. A frame is one matrix product ``W^T V'`` with the (nv, n) weights, applied to the pose's
+residual from its best affine fit (``_LinearPlan``) and stored as float32 low-rank factors of
+each block of nearby points (``lowrank``; an eighth of the dense float32 array on the
+benchmark): exact for affine moves, otherwise within ~1e-7 of the cage size, which is the
+rounding of the float32 positions Blender stores.
 
 ``"green"``: Green coordinates (Lipman, Levin and Cohen-Or 2008; ``cage_green``),
 ``x' = sum phi_i v'_i + sum psi_f s_f n'_f`` with the paper's per-face stretch factors s_f.
@@ -76,12 +76,14 @@ that depend on such faces are blended to their mean value position, and
 """
 
 
+import threading
+
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse import vstack as sp_vstack
 
-from . import _checks, cage_green, cage_mvc, facegraph, kernels, mesh, polar, so3, sym
-from .threads import count as thread_count, map_chunks, pool as thread_pool
+from . import _checks, cage_green, cage_mvc, facegraph, kernels, lowrank, mesh, polar, so3, sym
+from .threads import count as thread_count, map_chunks, one_blas_thread, pool as thread_pool
 
 METHODS = ("mvc", "green", "logexp")
 DEFAULT_CHUNK = 128
@@ -450,57 +452,42 @@ class _LinearPlan(CagePlan):
     the vertex coordinates sum to 1). A frame therefore splits the pose into its
     least-squares affine fit ``(A, t)`` over the cage vertices and a residual,
     ``x' = x A^T + t + C^T (Q(V) - Q(V0) A^T - t)``, and only the residual product uses the
-    stored float32 coordinates: half the memory read of float64 (the frame is bound by it),
-    exact for affine moves of the cage, ~1e-7 of the residual's size otherwise. The float64
-    coordinates are recomputed on request (``weights``, ``phi``, ``psi``)."""
+    stored coordinates: float32 low-rank factors of each block of nearby points
+    (``lowrank``), exact for affine moves of the cage and within the rounding of float32
+    coordinates otherwise (~1e-7 of the residual's size). The frame is bound by the memory
+    it reads: the factors of the benchmark's Green coordinates are an eighth of the dense
+    float32 ones. The float64 coordinates are recomputed on request (``weights``, ``phi``,
+    ``psi``)."""
 
     def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
                  coordinates):
         super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
-        self._coordinates = coordinates  # (blocks, rows, COLUMN_BLOCK) float32, _ColumnBlocks
+        self._coordinates = coordinates  # lowrank.BlockLowRank
         self._fit_origin = cage_vertices.mean(axis=0)
         rest = np.ones((len(cage_vertices), 4))
         rest[:, :3] = cage_vertices - self._fit_origin
         self._fit = np.linalg.pinv(rest)  # (4, nv): pose -> [A^T; t] about the origin
         self._rest_about = np.ascontiguousarray((points - self._fit_origin).T)
         self._rest_rows = self._rows(cage_vertices) - np.where(
-            np.arange(coordinates.shape[1])[:, None] < len(cage_vertices),
-            self._fit_origin, 0.0)
+            np.arange(coordinates.rows)[:, None] < len(cage_vertices), self._fit_origin, 0.0)
 
     def _rows(self, V):
         return V
 
     def _float64_coordinates(self):
         geo, center, size = _unit_geometry(self.rest_cage, self.faces)
-        blocks = _linear_coordinates(self.method, geo, size,
-                                     (self.rest_points - center) / size, np.float64)[0]
-        return _ColumnBlocks.joined(blocks, self.n_points)
+        return _linear_coordinates(self.method, geo, size, (self.rest_points - center) / size)
 
     def _evaluate(self, V, strengths):
         fit = self._fit @ V  # rows 0-2: A^T; row 3: the image of the fit origin
         linear, moved = fit[:3], fit[3]
         residual = self._rows(V) - self._rest_rows @ linear
         residual[: self.n_cage_vertices] -= moved
-        residual = np.ascontiguousarray(residual.T, dtype=np.float32)  # (3, rows)
+        out = self._coordinates.apply(residual).astype(np.float64)  # (3, n)
+        # The affine part as whole-row operations (an (n, 3) x (3, 3) matmul is slower).
         x = self._rest_about
-        n = self.n_points
-        blocks = self._coordinates
-        count, _, width = blocks.shape
-        products = np.empty((3, count, width), dtype=np.float32)
-
-        # Per column block: the block is read from memory once and from the cache for its other
-        # two products (one (3, rows) x (rows, width) product is slower: its BLAS kernel is
-        # not bound by memory for 3 rows). One thread: the products are bound by memory, and
-        # two threads over halves of the blocks measured slower (Green, 100k points: 39.8
-        # against 36.3 ms).
-        for b in range(count):
-            for k in range(3):
-                np.dot(residual[k], blocks[b], out=products[k, b])
-        out = np.empty((3, n))
         for k in range(3):
-            # The affine part as whole-row operations (an (n, 3) x (3, 3) matmul is slow).
             row = out[k]
-            row[:] = products[k].reshape(-1)[:n]
             row += x[0] * linear[0, k]
             row += x[1] * linear[1, k]
             row += x[2] * linear[2, k]
@@ -807,8 +794,8 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
     n, nv, nf = len(X), len(V), len(F)
 
     if method in ("mvc", "green"):
-        coordinates, inside, on_cage = _linear_coordinates(
-            method, geo, size, Xu, np.float32, chunk_size, threads, progress)
+        coordinates, inside, on_cage = _stored_coordinates(
+            method, geo, size, Xu, chunk_size, threads, progress)
         weights = {"coordinates": coordinates}
 
     else:
@@ -839,73 +826,95 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
     return _PLANS[method](X.copy(), V.copy(), F, inside, on_cage, notes, **weights)
 
 
-def _linear_coordinates(method, geo, size, Xu, dtype, chunk_size=DEFAULT_CHUNK, threads=None,
+def _coordinate_chunk(method, geo, size, Xu):
+    """Mean value (nv, P) or Green (nv + nf, P: vertex rows, then face rows at unit scale)
+    coordinates of the unit-scale points ``Xu (P, 3)``, float64; plus their inside and
+    on-cage masks (P,)."""
+    if method == "mvc":
+        vertex, _, ins, on = _mvc_chunk(geo, Xu, vertices=True, shares=False)
+        return vertex, ins, on
+    phi, psi, winding, h, d, on = cage_green.chunk(geo, Xu)
+    ins = winding > 0.5
+    out = np.flatnonzero(~ins)
+    if len(out):
+        # Continuation through the faces, blended by the mean value face shares.
+        _, shares, _, _ = _mvc_chunk(geo, Xu[out], vertices=False)
+        alpha = d[:, :, out] * geo.inv_height[:, :, None] * shares[:, None, :]
+        phi[:, out] += geo.scatter @ alpha.reshape(3 * geo.nf, -1)
+        psi[:, out] -= shares * h[:, out]
+    return np.concatenate([phi, psi]), ins, on.any(axis=0)
+
+
+def _coordinate_rows(method, geo):
+    return geo.nv if method == "mvc" else geo.nv + geo.nf
+
+
+def _world_rows(method, geo, size, C):
+    """Coordinate rows (or a basis of them) in world lengths: Green's face rows scale by the
+    cage size (they multiply unit normals); vertex rows are scale-free."""
+    if method == "green":
+        C[geo.nv:] *= size
+    return C
+
+
+def _linear_coordinates(method, geo, size, Xu, chunk_size=DEFAULT_CHUNK):
+    """The float64 (rows, n) coordinates of ``_coordinate_chunk`` for all points, Green's face
+    rows in world lengths."""
+    C = np.empty((_coordinate_rows(method, geo), len(Xu)))
+    for s in range(0, len(Xu), chunk_size):
+        C[:, s:s + chunk_size] = _coordinate_chunk(method, geo, size, Xu[s:s + chunk_size])[0]
+    return _world_rows(method, geo, size, C)
+
+
+def _stored_coordinates(method, geo, size, Xu, chunk_size=DEFAULT_CHUNK, threads=None,
                         progress=None):
-    """Mean value (nv, n) or Green (nv + nf, n: vertex rows, then face rows in world
-    lengths) coordinates of the unit-scale points ``Xu`` in the cage ``geo``, stored as
-    ``dtype``; plus the inside and on-cage masks (n,)."""
-    n, nv, nf = len(Xu), geo.nv, geo.nf
+    """The coordinates of ``_linear_coordinates`` as a ``lowrank.BlockLowRank`` over blocks
+    of ``COLUMN_BLOCK`` nearby points, each compressed by the thread that completes it (only
+    the blocks being filled are held dense); plus the inside and on-cage masks."""
+    n = len(Xu)
     inside = np.zeros(n, dtype=bool)
     on_cage = np.zeros(n, dtype=bool)
-    if method == "mvc":
-        C = _ColumnBlocks(nv, n, dtype)
+    rows = _coordinate_rows(method, geo)
+    order = lowrank.spatial_order(Xu, COLUMN_BLOCK)
+    stored = lowrank.BlockLowRank(order, rows, COLUMN_BLOCK)
+    filling, filled, lock = {}, {}, threading.Lock()
 
-        def work(s, e):
-            vertex, _, ins, on = _mvc_chunk(geo, Xu[s:e], vertices=True, shares=False)
-            C.put(s, e, vertex)
-            inside[s:e] = ins
-            on_cage[s:e] = on
-
-    else:
-        C = _ColumnBlocks(nv + nf, n, dtype)
-
-        def work(s, e):
-            phi, psi, winding, h, d, on = cage_green.chunk(geo, Xu[s:e])
-            ins = winding > 0.5
-            out = np.flatnonzero(~ins)
-            if len(out):
-                # Continuation through the faces, blended by the mean value face shares.
-                _, shares, _, _ = _mvc_chunk(geo, Xu[s:e][out], vertices=False)
-                alpha = d[:, :, out] * geo.inv_height[:, :, None] * shares[:, None, :]
-                phi[:, out] += geo.scatter @ alpha.reshape(3 * nf, -1)
-                psi[:, out] -= shares * h[:, out]
-            C.put(s, e, np.concatenate([phi, psi * size]))
-            inside[s:e] = ins
-            on_cage[s:e] = on.any(axis=0)
-
-    map_chunks(work, n, chunk_size, threads, progress)
-    return C.blocks, inside, on_cage
-
-
-# Points per column block of stored mean value and Green coordinates: a block of a ~250-vertex
-# cage's float32 coordinates (2 MB) stays in the cache for a frame's three products. Measured
-# on 100k points in a 242-vertex cage, the product of a frame: 14.3 ms as three products over
-# one (rows, n) array, 9.5 ms over blocks of 2048 points (1024: 14 ms, 4096: 10 ms).
-COLUMN_BLOCK = 2048
-
-
-class _ColumnBlocks:
-    """A (rows, n) array stored as ``blocks`` (ceil(n / COLUMN_BLOCK), rows, COLUMN_BLOCK),
-    zero past column n: each block of columns contiguous."""
-
-    def __init__(self, rows, n, dtype):
-        count = max(1, -(-n // COLUMN_BLOCK))
-        self.blocks = np.zeros((count, rows, COLUMN_BLOCK), dtype=dtype)
-
-    def put(self, s, e, values):
-        """Set columns s..e to ``values`` (rows, e - s)."""
+    def work(s, e):
+        ids = order[s:e]
+        values, inside[ids], on_cage[ids] = _coordinate_chunk(method, geo, size, Xu[ids])
         start = s
-        while start < e:
-            b, lo = divmod(start, COLUMN_BLOCK)
-            stop = min((b + 1) * COLUMN_BLOCK, e)
-            self.blocks[b, :, lo:lo + stop - start] = values[:, start - s:stop - s]
+        while start < e:  # the chunk's part in each block it touches
+            b = start // COLUMN_BLOCK
+            first = b * COLUMN_BLOCK
+            stop = min(first + COLUMN_BLOCK, e)
+            with lock:
+                block = filling.setdefault(
+                    b, np.empty((rows, min(COLUMN_BLOCK, n - first))))
+            block[:, start - first:stop - first] = values[:, start - s:stop - s]
+            with lock:
+                filled[b] = filled.get(b, 0) + stop - start
+                complete = filled[b] == block.shape[1]
+                if complete:
+                    del filling[b]
+            if complete:
+                # Compressed at unit scale (every row weighs alike in the tolerance), then
+                # the basis rows take their world lengths.
+                basis, coef = lowrank.compress(block, seed=b)
+                stored.put(b, _world_rows(method, geo, size, basis), coef)
             start = stop
 
-    @staticmethod
-    def joined(blocks, n):
-        """The (rows, n) array of ``blocks``."""
-        return np.ascontiguousarray(
-            blocks.transpose(1, 0, 2).reshape(blocks.shape[1], -1)[:, :n])
+    # The workers are the parallelism: BLAS's own threads beside them (in the compressions)
+    # measured twice the CPU time of the bind's mean value blocks.
+    with one_blas_thread():
+        map_chunks(work, n, chunk_size, threads, progress)
+    return stored.freeze(), inside, on_cage
+
+
+# Points per block of stored mean value and Green coordinates (``lowrank``): small enough that
+# a block's coordinates have a low rank, large enough that its basis is shared by many points.
+# Measured on the cage benchmark's Green coordinates (100k points, 722 rows), numbers stored
+# at a tolerance of 1e-6: blocks of 2048 points 8.9M; k-means parts of ~4000 points 8.6M.
+COLUMN_BLOCK = 2048
 
 
 def outside_warning(method, n_outside, n):
