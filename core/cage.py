@@ -467,7 +467,8 @@ class _LinearPlan(CagePlan):
         rest = np.ones((len(cage_vertices), 4))
         rest[:, :3] = cage_vertices - self._fit_origin
         self._fit = np.linalg.pinv(rest)  # (4, nv): pose -> [A^T; t] about the origin
-        self._rest_about = np.ascontiguousarray((points - self._fit_origin).T)
+        # The rest points about the fit origin, (3, n) in the coordinates' stored order.
+        self._rest_about = np.ascontiguousarray((points - self._fit_origin)[coordinates.order].T)
         self._rest_rows = self._rows(cage_vertices) - np.where(
             np.arange(coordinates.rows)[:, None] < len(cage_vertices), self._fit_origin, 0.0)
 
@@ -483,16 +484,17 @@ class _LinearPlan(CagePlan):
         linear, moved = fit[:3], fit[3]
         residual = self._rows(V) - self._rest_rows @ linear
         residual[: self.n_cage_vertices] -= moved
-        out = self._coordinates.apply(residual).astype(np.float64)  # (3, n)
-        # The affine part as whole-row operations (an (n, 3) x (3, 3) matmul is slower).
-        x = self._rest_about
+        stored = self._coordinates
+        # The affine part over (3, n) rows, then the residual's product, both in the stored
+        # order; each coordinate goes back to the points' order in the one last pass (at 200k
+        # points: 7.7 ms for these steps against 16 ms as row updates of the reordered product).
+        out = np.dot(linear.T, self._rest_about)
+        out += moved[:, None]
+        out += stored.apply(residual, in_order=False)
+        result = np.empty((self.n_points, 3))
         for k in range(3):
-            row = out[k]
-            row += x[0] * linear[0, k]
-            row += x[1] * linear[1, k]
-            row += x[2] * linear[2, k]
-            row += moved[k]
-        return np.ascontiguousarray(out.T)
+            result[:, k] = out[k][stored.inverse]
+        return result
 
 
 class MeanValuePlan(_LinearPlan):

@@ -130,8 +130,10 @@ class BlockLowRank:
     def nbytes(self):
         return self.bases.nbytes + sum(c.nbytes for c in self._coefs) + 2 * self.order.nbytes
 
-    def apply(self, Q):
-        """``(C^T Q)^T``, (d, n) float32 in the points' own order, for ``Q (rows, d)``.
+    def apply(self, Q, in_order=True):
+        """``(C^T Q)^T``, (d, n) float32 in the points' own order, for ``Q (rows, d)``;
+        ``in_order=False``: in the stored order (point ``order[j]`` in column j), for callers
+        that put the points back in their order once, in their own last pass.
 
         Per block, one vector-matrix product per column of Q: the block's coefficients are
         read from memory once and from the cache for the other columns (an (m, r) x (r, 3)
@@ -147,7 +149,7 @@ class BlockLowRank:
             s = b * self.block
             for k in range(d):
                 np.dot(Y[k, o[b]:o[b + 1]], coef, out=ordered[k, s:s + coef.shape[1]])
-        return ordered[:, self.inverse]
+        return ordered[:, self.inverse] if in_order else ordered
 
     def dense(self):
         """The stored (rows, n) matrix, float64 (for checks)."""
