@@ -1,5 +1,6 @@
 """Run the tests as on a platform without some bundled package: ``LOGEXP_WITHOUT=cholespy`` or
-``LOGEXP_WITHOUT=libigl`` (comma-separated for several) makes them unimportable.
+``LOGEXP_WITHOUT=libigl`` or ``threadpoolctl`` (comma-separated for several) makes them
+unimportable.
 
 Loaded by tests/conftest.py for the pytest process and by blender/harness.py for each Blender
 process, before anything imports the packages. A meta-path finder placed first answers
@@ -14,7 +15,7 @@ import os
 import sys
 
 # Distribution names as users know them -> the module they install.
-MODULES = {"cholespy": "cholespy", "libigl": "igl", "igl": "igl"}
+MODULES = {"cholespy": "cholespy", "libigl": "igl", "igl": "igl", "threadpoolctl": "threadpoolctl"}
 ENV = "LOGEXP_WITHOUT"
 
 
