@@ -8,7 +8,7 @@ rank. Measured on the cage benchmark (100,172 points, a 242-vertex, 480-face cag
 that much less memory, which is what bounds it.
 
 Each block ``C_b (rows, m)`` is stored as ``basis_b (rows, r)`` with orthonormal columns and
-``coef_b (m, r) = C_b^T basis_b``, so ``C_b^T Q = coef_b (basis_b^T Q)``. The rank is chosen
+``coef_b = basis_b^T C_b (r, m)``, so ``Q^T C_b = (Q^T basis_b) coef_b``. The rank is chosen
 per block from the measured residual of every point: the column of point i leaves the basis
 by at most ``tolerance * max_i |c_i|``, so its frame moves by at most that times ``|Q|``.
 ``compress`` finds the basis with a randomized range finder (Halko, Martinsson and Tropp
@@ -23,9 +23,11 @@ import numpy as np
 # 1.8e-8, 6.8e-8 and 9.0e-8 of the size at 3e-7, the same as storing the dense coordinates in
 # float32 (1.8e-8, 7.0e-8, 1.1e-7), whose rounding Blender's float32 positions share.
 TOLERANCE = 3e-7
-# Random vectors tried first, and added per round while some point is still too far from
-# their span: on the benchmark's Green blocks (rank 69) 112 first needed no second round, 96
-# first a second in a quarter of the blocks.
+# Random vectors tried first (their products taken over _SKETCHED sampled points of the
+# block), and added per round while some point is still too far from their span. Measured on
+# 16 of the benchmark's Green blocks (rank 69): 128 over 512 points needed no second round,
+# as 112 over all 2048 did (112 over 512: a second round in a fifth of the blocks); the
+# sketch over 512 points costs a quarter of the product over all.
 _FIRST, _MORE = 128, 32
 _SKETCHED = 512
 
@@ -137,7 +139,7 @@ class BlockLowRank:
 
         Per block, one vector-matrix product per column of Q: the block's coefficients are
         read from memory once and from the cache for the other columns (an (m, r) x (r, 3)
-        product measured 5.2 against ~3 ms over the benchmark's 49 blocks)."""
+        product measured 5.2 against 3.5 ms over the benchmark's 49 mean value blocks)."""
         Q = np.asarray(Q)
         if Q.ndim != 2 or Q.shape[0] != self.rows:
             raise ValueError(f"Q: expected {self.rows} rows, got shape {Q.shape}")
