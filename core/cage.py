@@ -9,7 +9,7 @@ Methods
 ``cage_mvc``). Linear precision: an affine map of the cage moves every point by exactly that
 map. A frame is one matrix product ``W^T V'`` with the (nv, n) weights, applied to the pose's
 residual from its best affine fit (``_LinearPlan``) and stored as float32 low-rank factors of
-each block of nearby points (``lowrank``; an eighth of the dense float32 array on the
+each block of nearby points (``lowrank``; 28 MB against the dense float32 97 MB on the
 benchmark): exact for affine moves, otherwise within ~1e-7 of the cage size, which is the
 rounding of the float32 positions Blender stores.
 
