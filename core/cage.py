@@ -863,8 +863,11 @@ def _linear_coordinates(method, geo, size, Xu, chunk_size=DEFAULT_CHUNK):
     """The float64 (rows, n) coordinates of ``_coordinate_chunk`` for all points, Green's face
     rows in world lengths."""
     C = np.empty((_coordinate_rows(method, geo), len(Xu)))
-    for s in range(0, len(Xu), chunk_size):
-        C[:, s:s + chunk_size] = _coordinate_chunk(method, geo, size, Xu[s:s + chunk_size])[0]
+
+    def work(s, e):
+        C[:, s:e] = _coordinate_chunk(method, geo, size, Xu[s:e])[0]
+
+    map_chunks(work, len(Xu), chunk_size)
     return _world_rows(method, geo, size, C)
 
 
@@ -890,8 +893,9 @@ def _stored_coordinates(method, geo, size, Xu, chunk_size=DEFAULT_CHUNK, threads
             first = b * COLUMN_BLOCK
             stop = min(first + COLUMN_BLOCK, e)
             with lock:
-                block = filling.setdefault(
-                    b, np.empty((rows, min(COLUMN_BLOCK, n - first))))
+                if b not in filling:
+                    filling[b] = np.empty((rows, min(COLUMN_BLOCK, n - first)))
+                block = filling[b]
             block[:, start - first:stop - first] = values[:, start - s:stop - s]
             with lock:
                 filled[b] = filled.get(b, 0) + stop - start

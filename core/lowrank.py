@@ -19,9 +19,13 @@ residual check makes the result exact to the tolerance whatever the random draw.
 import numpy as np
 
 # Relative residual allowed of a point's coordinate column (against the largest column of its
-# block). Measured on the cage benchmark's Green coordinates and three bends: frame errors
-# 1.8e-8, 6.8e-8 and 9.0e-8 of the size at 3e-7, the same as storing the dense coordinates in
-# float32 (1.8e-8, 7.0e-8, 1.1e-7), whose rounding Blender's float32 positions share.
+# block). Frame errors against the float64 product, relative to the size: on the cage
+# benchmark's Green coordinates and three bends 1.7e-8, 6.1e-8 and 8.4e-8 (dense float32:
+# 1.1e-8, 3.5e-8, 6.8e-8); on the horse's 51-vertex artist cage and its 4 deformations up to
+# 1.6e-7 for Green and 7.3e-8 for mean value (dense float32: 8.0e-8, 4.5e-8). The residual
+# check reads |c|^2 - |P^T c|^2, whose rounding (~1e-16 of |c|^2) must stay well below a
+# quarter of the squared tolerance: at 1e-7 the benchmark's Green blocks never passed it and
+# ended whole (a 33 s bind against 8.6 s at 3e-7; 143 s before the whole-block fallback).
 TOLERANCE = 3e-7
 # Random vectors tried first (their products taken over _SKETCHED sampled points of the
 # block), and added per round while some point is still too far from their span. Measured on
@@ -60,7 +64,8 @@ def compress(C, tolerance=TOLERANCE, seed=0):
     The range of ``C`` is sketched by its products with ``_FIRST`` random vectors, ``_MORE``
     more per round until every point is within half the tolerance of the sketch's span; the
     basis is then truncated to the fewest directions that keep every point within the
-    tolerance."""
+    tolerance. A block that would need more than half of ``min(rows, m)`` directions beyond
+    the first sketch is kept whole (identity basis, exact)."""
     C = np.asarray(C, dtype=np.float64)
     rows, m = C.shape
     norms2 = np.einsum("ij,ij->j", C, C)
@@ -80,6 +85,10 @@ def compress(C, tolerance=TOLERANCE, seed=0):
         if left.max() <= 0.25 * bound2 or P.shape[1] >= most:
             break
         more = min(_MORE, most - Z.shape[1])
+        if Z.shape[1] + more > most // 2:
+            # More than half the directions: factors would save less than half the memory,
+            # and each further round costs a product with the whole block. Keep it whole.
+            return np.eye(rows), np.ascontiguousarray(C.T)
         Z = np.concatenate([Z, C @ rng.standard_normal((m, more))], axis=1)
     # Truncate: in the eigenbasis E of T T^T the last coordinates carry the least; tail[r] is
     # what dropping coordinates r.. adds to each point's squared distance (exact for any

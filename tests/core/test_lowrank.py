@@ -58,6 +58,18 @@ def test_full_rank_and_tiny_blocks_are_kept_whole(rng):
     assert basis.shape == (30, 0) and coef.shape == (50, 0)
 
 
+def test_a_block_of_high_rank_is_kept_whole(rng):
+    """A block whose rank is beyond half its rows (here 300 of 400, past the first sketch)
+    is stored whole: exact, with as many directions as rows, after a bounded number of
+    rounds (a tolerance the residual check cannot reach ends the same way)."""
+    C = rng.normal(size=(400, 300)) @ rng.normal(size=(300, 1000))
+    basis, coef = lowrank.compress(C)
+    assert basis.shape == (400, 400)
+    assert column_residuals(C, basis, coef).max() <= 1e-14
+    basis, coef = lowrank.compress(smooth_kernel(rng, sources=400), tolerance=1e-15)
+    assert basis.shape == (400, 400)
+
+
 def test_the_same_seed_gives_the_same_factors(rng):
     C = smooth_kernel(rng)
     a = lowrank.compress(C, seed=3)
