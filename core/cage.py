@@ -83,7 +83,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse import vstack as sp_vstack
 
 from . import _checks, cage_green, cage_mvc, facegraph, kernels, lowrank, mesh, polar, so3, sym
-from .threads import count as thread_count, map_chunks, one_blas_thread, pool as thread_pool
+from .threads import count as thread_count, map_chunks, pool as thread_pool
 
 METHODS = ("mvc", "green", "logexp")
 DEFAULT_CHUNK = 128
@@ -909,10 +909,10 @@ def _stored_coordinates(method, geo, size, Xu, chunk_size=DEFAULT_CHUNK, threads
                 stored.put(b, _world_rows(method, geo, size, basis), coef)
             start = stop
 
-    # The workers are the parallelism: BLAS's own threads beside them (in the compressions)
-    # measured twice the CPU time of the bind's mean value blocks.
-    with one_blas_thread():
-        map_chunks(work, n, chunk_size, threads, progress)
+    # The workers are the parallelism (map_chunks holds BLAS to one thread): BLAS's own
+    # threads beside them, in the compressions, measured twice the CPU time of the bind's
+    # mean value blocks.
+    map_chunks(work, n, chunk_size, threads, progress)
     return stored.freeze(), inside, on_cage
 
 

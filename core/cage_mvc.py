@@ -141,11 +141,11 @@ class CageGeometry:
         P = X.shape[0]
         homogeneous = np.ones((4, P))
         homogeneous[:3] = X.T
-        # einsum, not BLAS: OpenBLAS's product with an inner dimension of 4 ran slower on one
-        # of its threads than einsum, and a bind's two workers each calling it with two
-        # threads of its own oversubscribed the cores (a 50k-point bind on two workers in a
-        # 480-face cage: 2.8 -> 2.1 s, interleaved).
-        lin = np.einsum("kj,jp->kp", self.lin_matrix, homogeneous)
+        # BLAS: a bind's workers hold it to one thread (``threads.map_chunks``), and there
+        # this product took 0.16 against einsum's 0.69 ms for a chunk of 128 points in a
+        # 480-face cage. (Two workers each calling BLAS with threads of its own
+        # oversubscribed the cores: then einsum was the faster.)
+        lin = np.dot(self.lin_matrix, homogeneous)
         nf = self.nf
         h = lin[:nf]
         d = lin[nf:4 * nf].reshape(nf, 3, P)

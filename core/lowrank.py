@@ -95,7 +95,11 @@ def compress(C, tolerance=TOLERANCE, seed=0):
     # orthonormal E, however accurate the eigenvalues are).
     E = np.linalg.eigh(T @ T.T)[1][:, ::-1]
     coef = E.T @ T
-    tail = np.cumsum((coef * coef)[::-1], axis=0)[::-1]
+    # The running sum row by row: numpy's cumsum down the rows of a (r, m) array walks each
+    # column in turn (3.9 against 0.46 ms for 128 x 2048).
+    tail = coef * coef
+    for i in range(len(tail) - 2, -1, -1):
+        tail[i] += tail[i + 1]
     worst = np.append((left + tail).max(axis=1), left.max())
     within = worst <= bound2
     r = int(np.argmax(within)) if within.any() else len(worst) - 1

@@ -52,7 +52,8 @@ def pool():
 def map_chunks(func, n, chunk_size, threads=None, progress=None):
     """Call ``func(start, stop)`` over chunks of ``range(n)`` on up to ``threads`` threads
     (default ``count()``), at most ``2 * threads`` chunks in flight so memory stays bounded;
-    ``progress(fraction)`` after each chunk, from the calling thread."""
+    ``progress(fraction)`` after each chunk, from the calling thread. On more than one
+    thread, BLAS is held to one thread of its own while the chunks run."""
     bounds = [(s, min(s + chunk_size, n)) for s in range(0, n, chunk_size)]
     threads = count() if threads is None else int(threads)
     done = 0
@@ -68,8 +69,10 @@ def map_chunks(func, n, chunk_size, threads=None, progress=None):
             func(s, e)
             finished(e - s)
         return
-    # Its own executor of exactly ``threads`` workers: a bind asks for that many.
-    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="logexp-chunks") as executor:
+    # Its own executor of exactly ``threads`` workers: a bind asks for that many. The workers
+    # are the parallelism, so BLAS runs on one thread beside them (``one_blas_thread``).
+    with one_blas_thread(), \
+            ThreadPoolExecutor(max_workers=threads, thread_name_prefix="logexp-chunks") as executor:
         pending = []
         for s, e in bounds:
             pending.append((executor.submit(func, s, e), e - s))
