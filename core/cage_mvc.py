@@ -210,8 +210,11 @@ def face_integrals(geo, h, d, sa, sb, F_edge):
     total = np.einsum("fkp,fkp->fp", d, Fc)
     with np.errstate(divide="ignore", invalid="ignore"):
         total /= 2.0 * h
-    f, p = np.nonzero(np.abs(h) < SPLIT_HEIGHT)
-    if len(f):
+    # flatnonzero, then the two indices only where some pair is near: np.nonzero of the
+    # 2-d mask took 0.29 against 0.04 ms for a chunk of 128 points in a 480-face cage.
+    near = np.flatnonzero(np.abs(h) < SPLIT_HEIGHT)
+    if len(near):
+        f, p = np.divmod(near, h.shape[1])
         ce = geo.corner_edge[f]
         pc = p[:, None]
         total[f, p] = _split_total(
