@@ -82,7 +82,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse import vstack as sp_vstack
 
-from . import _checks, cage_green, cage_mvc, facegraph, kernels, lowrank, mesh, polar, so3, sym
+from . import (_checks, blocksparse, cage_green, cage_mvc, facegraph, kernels, lowrank, mesh,
+               polar, so3, sym)
 from .threads import count as thread_count, map_chunks, pool as thread_pool
 
 METHODS = ("mvc", "green", "logexp")
@@ -99,13 +100,14 @@ _ON_CAGE_OFFSET = 1e-9
 _FALLBACK_SHARE = 0.05
 # A deformed face whose area shrank below this fraction of its rest area has collapsed.
 _COLLAPSE = 1e-10
-# Points per block of a log-exp frame (cache-sized), the blocks shared out among the threads.
-_POINT_BLOCK = 16384
-# Log-exp weights are stored sparse (CSR: 12 bytes a nonzero against 8 dense) below this
-# fraction of nonzero entries. They stay float64: float32 weights put ~6e-8 relative noise
-# on the blended parameters from point to point, which shows as ~1e-6 spurious stretch on
-# a fine mesh.
-_SPARSE_DENSITY = 0.5
+# Log-exp weights: blocks of this many nearby points, each dense over the faces it uses
+# (``blocksparse``; 1.45 entries a nonzero on the benchmark at 256, 1.94 at 1024). They stay
+# float64: float32 weights put ~6e-8 relative noise on the blended parameters from point to
+# point, which shows as ~1e-6 spurious stretch on a fine mesh.
+_WEIGHT_BLOCK = 256
+# Points per group of a log-exp frame: blended and exponentiated together while they are in
+# the cache, the groups shared out among the threads.
+_FRAME_GROUP = 16384
 
 # What each method does with points outside the cage (the bind warning says it).
 _OUTSIDE = {
@@ -539,23 +541,25 @@ class LogExpPlan(CagePlan):
 
     def __init__(self, points, cage_vertices, cage_faces, inside, on_cage, warnings,
                  face_weights, fallback_weights, apex_weights, defaults):
-        """face_weights: (start, CSR rows) blocks or a dense (n, nf) array
-        (``_stored_face_weights``);
+        """face_weights: ``(blocksparse.SupportBlocks, order)``, the weights of point
+        ``order[j]`` in row j;
         fallback_weights: (n, nv) mean value weights for points near unusable faces;
         apex_weights: (nf, nv) mean value weights of each face's apex (a point just behind
         it);
         defaults: strengths given to ``bind``."""
         super().__init__(points, cage_vertices, cage_faces, inside, on_cage, warnings)
         V, F = cage_vertices, cage_faces
-        self._face_weights = face_weights
-        # The frame's blocks of points: (first point, its weight rows), CSR or dense views.
-        self._weight_blocks = (face_weights if not isinstance(face_weights, np.ndarray) else
-                               [(s, face_weights[s:e]) for s, e in
-                                _point_blocks(len(face_weights), thread_count())])
+        self._face_weights, self._order = face_weights
+        # The frame's groups of weight blocks, (first block, last block, first row, last row):
+        # about _FRAME_GROUP points each, as many for every thread.
+        workers = max(1, thread_count())
+        count = workers * max(1, -(-len(points) // (workers * _FRAME_GROUP)))
+        starts = self._face_weights.starts
+        self._groups = [(j, k, starts[j], starts[k])
+                        for j, k in self._face_weights.groups(count)]
         # The weights' row sums (1 up to rounding where they were normalised), once: the
         # frame's product then has one column fewer.
-        self._inv_total = 1.0 / np.concatenate(
-            [np.asarray(W.sum(axis=1)).ravel() for _, W in self._weight_blocks])
+        self._inv_total = 1.0 / self._face_weights.row_sums()
         self._fallback_weights = fallback_weights
         self._apex_weights = apex_weights
         self._defaults = dict(defaults)
@@ -564,7 +568,8 @@ class LogExpPlan(CagePlan):
         self._rest_areas = mesh.face_areas(V, F)
         self._rest_centroids = V[F].mean(axis=1)
         self._origin = self._rest_areas @ self._rest_centroids / self._rest_areas.sum()
-        self._rest_local = np.ascontiguousarray((points - self._origin).T)
+        # In the weights' order, as the frame computes the points.
+        self._rest_local = np.ascontiguousarray((points[self._order] - self._origin).T)
         self._previous_logs = np.zeros((len(F), 3))
         # Breadth-first trees rooted at each component's largest face.
         self._forest = facegraph.spanning_forest(len(F), mesh.face_adjacency(F),
@@ -575,11 +580,10 @@ class LogExpPlan(CagePlan):
     @property
     def face_weights(self):
         """Log-exp weights over cage faces as a dense (n, nf) array, rows summing to 1
-        (stored sparse when most entries are 0)."""
-        W = self._face_weights
-        if isinstance(W, np.ndarray):
-            return W
-        return sp_vstack([block for _, block in W], format="csr").toarray()
+        (stored as dense blocks of nearby points over the faces each block uses)."""
+        W = np.empty((self.n_points, self.n_cage_faces))
+        W[self._order] = self._face_weights.toarray()
+        return W
 
     def reset_tracking(self):
         self._previous_logs = np.zeros_like(self._previous_logs)
@@ -696,29 +700,41 @@ class LogExpPlan(CagePlan):
 
         errors = np.geterr()  # floating-point error handling is per thread: the caller's
 
-        def work(blocks):
-            # Each block of points blends its parameters (``W @ M``, (k, points)) and
-            # exponentiates them while they are in cache: 68.5 against 79.5 ms a frame at
-            # 100k points here, with the product on two threads and then the points on one.
-            with np.errstate(**errors):
-                for start, W in blocks:
-                    blend_points(start, W)
+        weights = self._face_weights
+        gathered = np.ascontiguousarray(M[weights.gather])  # each block's rows of M
 
-        def blend_points(start, W):
-            stop = start + W.shape[0]
-            blended = np.ascontiguousarray((W @ M).T)
+        def blend(group):
+            # The group's parameters ``W @ M`` as (k, points) rows: BLAS products, one per
+            # weight block.
+            first, last, start, stop = group
+            products = weights.products(gathered, first, last,
+                                        np.empty((stop - start, M.shape[1])))
+            return np.ascontiguousarray(products.T)
+
+        def exponentiate(group, blended):
+            start, stop = group[2:]
             inv_total = self._inv_total[start:stop]
+            points = np.empty((stop - start, 3))
             _logexp_points(blended, inv_total, center, self._rest_local[:, start:stop],
-                           self._origin, strength_rows, result[start:stop])
+                           self._origin, strength_rows, points)
+            ids = self._order[start:stop]
+            result[ids] = points
             if share is not None:
-                share[start:stop] = blended[bad_row] * inv_total
+                share[ids] = blended[bad_row] * inv_total
 
-        workers = max(1, min(thread_count(), len(self._weight_blocks)))
+        def work(groups):
+            # Each group of points blends its parameters and exponentiates them while they
+            # are in cache: 68.5 against 79.5 ms a frame at 100k points here, with the product
+            # on two threads and then the points on one.
+            with np.errstate(**errors):
+                for group in groups:
+                    exponentiate(group, blend(group))
+
+        workers = max(1, min(thread_count(), len(self._groups)))
         if workers == 1:
-            work(self._weight_blocks)
-        else:  # scipy's sparse product and numpy's loops release the GIL
-            list(thread_pool().map(work, [self._weight_blocks[i::workers]
-                                          for i in range(workers)]))
+            work(self._groups)
+        else:  # BLAS and numpy's loops release the GIL
+            list(thread_pool().map(work, [self._groups[i::workers] for i in range(workers)]))
 
         if bad_row is not None:
             blend = _smoothstep(share / _FALLBACK_SHARE)
@@ -805,17 +821,21 @@ def bind(points, cage_vertices, cage_faces, method="mvc", *, chunk_size=DEFAULT_
         on_cage = np.zeros(n, dtype=bool)
         blocks = {}
         WF = np.empty((n, nv), dtype=np.float32)
+        # Chunks of nearby points, so that the weight blocks are local.
+        order = lowrank.spatial_order(Xu, _WEIGHT_BLOCK)
 
         def work(s, e):
-            vertex, shares, ins, on = _mvc_chunk(geo, Xu[s:e], vertices=True)
+            ids = order[s:e]
+            vertex, shares, ins, on = _mvc_chunk(geo, Xu[ids], vertices=True)
             blocks[s] = csr_matrix(_localise(shares, cutoff).T)
-            WF[s:e] = vertex.T
-            inside[s:e] = ins
-            on_cage[s:e] = on
+            WF[ids] = vertex.T
+            inside[ids] = ins
+            on_cage[ids] = on
 
         map_chunks(work, n, chunk_size, threads, progress)
+        stacked = sp_vstack([blocks.pop(s) for s in sorted(blocks)], format="csr")
         weights = {
-            "face_weights": _stored_face_weights([blocks[s] for s in sorted(blocks)], threads),
+            "face_weights": (blocksparse.SupportBlocks(stacked, _WEIGHT_BLOCK), order),
             "fallback_weights": WF,
             "apex_weights": _apex_weights(geo, V, F, center, size),
             "defaults": {k: v for k, v in options.items() if k in LogExpPlan.strengths}}
@@ -928,42 +948,6 @@ def outside_warning(method, n_outside, n):
     ``method`` does with them, what to change."""
     return (f"{n_outside} of {n} point(s) lie outside the cage; {_OUTSIDE[method]}; enlarge "
             "the cage (or make one with Make Cage) to enclose them")
-
-
-def _point_blocks(n, workers):
-    """(start, stop) blocks of ``range(n)`` for a frame: about ``_POINT_BLOCK`` points each,
-    as many for every worker."""
-    workers = max(1, workers)
-    count = workers * max(1, -(-n // (workers * _POINT_BLOCK)))
-    size = max(1, -(-n // count))
-    return [(s, min(s + size, n)) for s in range(0, n, size)]
-
-
-def _stored_face_weights(blocks, workers):
-    """The log-exp weights as (first point, CSR rows) blocks of about ``_POINT_BLOCK`` points
-    each (``_point_blocks``) when sparse enough, else as one dense array. ``blocks``: the
-    per-chunk CSR blocks in order."""
-    n = sum(b.shape[0] for b in blocks)
-    nf = blocks[0].shape[1]
-    if sum(b.nnz for b in blocks) > _SPARSE_DENSITY * n * nf:
-        return np.concatenate([b.toarray() for b in blocks])
-    ends = [e for _, e in _point_blocks(n, thread_count() if workers is None else workers)]
-    groups, start, rows, current = [], 0, 0, []
-    for b in blocks:
-        current.append(b)
-        rows += b.shape[0]
-        if start + rows >= ends[min(len(groups), len(ends) - 1)]:
-            groups.append((start, current))
-            start, rows, current = start + rows, 0, []
-    if current:
-        groups.append((start, current))
-    parts = []
-    for first, members in groups:
-        block = sp_vstack(members, format="csr")
-        block.indices = block.indices.astype(np.int32, copy=False)
-        block.indptr = block.indptr.astype(np.int32, copy=False)
-        parts.append((first, block))
-    return parts
 
 
 def _apex_weights(geo, V, F, center, size):

@@ -112,17 +112,20 @@ def test_frames_over_several_column_blocks(rng, method):
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_logexp_frames_over_several_point_blocks(rng, monkeypatch, workers):
-    """A log-exp frame blends and exponentiates the points block by block, the blocks shared
-    out among the threads. Each point's result depends on its own weights only, so every
-    point of a many-block binding must get what a binding of that point alone gives, with
-    per-face strengths and with faces turned inside out (the mean value fallback), to
-    rounding: a point given a neighbour's weights or total would be off by the distance
-    between them."""
-    monkeypatch.setattr(cage, "_POINT_BLOCK", 400)
+    """A log-exp frame blends and exponentiates the points group by group of weight blocks
+    (each dense over its own faces, the points in spatial order), the groups shared out among
+    the threads. Each point's result depends on its own weights only, so every point of a
+    many-block binding must get what a binding of that point alone gives, with per-face
+    strengths and with faces turned inside out (the mean value fallback), to rounding: a
+    point given a neighbour's weights, faces or total, or put back in another's place, would
+    be off by the distance between them."""
+    monkeypatch.setattr(cage, "_WEIGHT_BLOCK", 64)
+    monkeypatch.setattr(cage, "_FRAME_GROUP", 200)  # 12 groups of 3 blocks
     monkeypatch.setattr(cage, "thread_count", lambda: workers)
     points = rng.uniform(-0.4, 0.4, size=(2300, 3))
     b = cage.bind(points, CAGE_V, CAGE_F, "logexp", chunk_size=300)
-    assert len(b._weight_blocks) >= 5
+    assert b._face_weights.n_blocks >= 30 and len(b._groups) >= 10
+    assert max(v.shape[0] for v in b._face_weights.values) == 64
     few = rng.choice(len(points), size=40, replace=False)
     alone = cage.bind(points[few], CAGE_V, CAGE_F, "logexp")
     stretch = rng.uniform(0.0, 1.5, size=len(CAGE_F))

@@ -14,7 +14,10 @@ TOL = 1e-14
 def rotation_vectors(rng):
     return np.concatenate([
         rng.normal(size=(200, 3)) * 2.0, rng.normal(size=(20, 3)) * 1e-9, np.zeros((1, 3)),
-        [[np.pi, 0, 0], [0, 0, -7.0], [1e-5, 0, 0], [0, 3 * np.pi, 0]]])
+        [[np.pi, 0, 0], [0, 0, -7.0], [1e-5, 0, 0], [0, 3 * np.pi, 0]],
+        # Whole turns: 2 pi and 6 pi are the poles of tan(t / 4), which the kernel uses.
+        [[0, 2 * np.pi, 0], [0, 0, -6 * np.pi], [4 * np.pi / np.sqrt(3)] * 3,
+         [10 * np.pi + 1e-9, 0, 0]]])
 
 
 def symmetric_batch(rng):
@@ -45,6 +48,19 @@ def test_rodrigues_matches_scipy_and_rotate_matches_the_matrix(rng):
     v = rng.normal(size=(len(w), 3))
     moved = np.stack(kernels.rotate(tuple(w.T), tuple(v.T)), axis=1)
     np.testing.assert_allclose(moved, np.einsum("mij,mj->mi", R, v), rtol=0, atol=TOL * 4)
+
+
+def test_rotation_coefficients_match_their_definitions(rng):
+    """(cos t, sin t / t, (1 - cos t) / t^2), here from numpy's cos and sin, at every
+    angle the rotation kernels meet: tiny, past pi, whole turns (the poles of tan(t / 4))."""
+    t = np.concatenate([np.linalg.norm(rotation_vectors(rng), axis=1),
+                        np.pi * np.arange(1, 13), rng.uniform(0.0, 40.0, 500)])
+    t = t[t > 0]  # at 0 the quotients are their limits (test below)
+    c, a, b = kernels.rotation_coefficients(t, 0.0 * t, 0.0 * t)
+    np.testing.assert_allclose(c, np.cos(t), rtol=0, atol=TOL)
+    np.testing.assert_allclose(a, np.sin(t) / t, rtol=0, atol=TOL)
+    # 1 - cos t as 2 sin^2(t / 2): the reference itself must not cancel at tiny t.
+    np.testing.assert_allclose(b, 2.0 * (np.sin(0.5 * t) / t) ** 2, rtol=0, atol=TOL)
 
 
 def test_rodrigues_is_exact_at_zero_and_keeps_float32():
