@@ -21,24 +21,31 @@ _SQRT3 = 3.0 ** 0.5  # a Python float: float32 inputs stay float32
 
 # ------------------------------------------------------------------------------- rotations
 
+def sin_cos(x):
+    """``(sin x, cos x, 1 - cos x)``, all three from one tangent ``u = tan(x / 2)``:
+    ``2u / (1 + u^2)``, ``(1 - u^2) / (1 + u^2)``, ``2u^2 / (1 + u^2)``, within a few ulps at
+    every angle, the poles of u (x = pi, 3 pi, ...) included, and ``1 - cos x`` without the
+    cancellation of subtracting a cosine near 1. numpy's float64 tan took 4 against 23 us for
+    each sin or cos of 2048 angles here (float32 inputs stay float32)."""
+    u = np.tan(0.5 * x)
+    u2 = u * u
+    den = 1.0 / (1.0 + u2)
+    return 2.0 * u * den, (1.0 - u2) * den, 2.0 * u2 * den
+
+
 def rotation_coefficients(x, y, z):
     """``(cos t, sin(t) / t, (1 - cos t) / t^2)`` of rotation vectors with angle t.
 
     Rodrigues' formula is ``R = c I + a hat(w) + b w w^T``. Both quotients come from the sine
-    and cosine of t / 2 (``sin t = 2 sin(t/2) cos(t/2)``, ``1 - cos t = 2 sin^2(t/2)``), each
-    exact to rounding as t -> 0 with a guarded division: no small-angle series is needed.
-    Those two come from one tangent of t / 4 (``sin = 2u / (1 + u^2)``, ``cos = (1 - u^2) /
-    (1 + u^2)``, within a few ulps at every angle, the poles of u included): numpy's float64
-    tan took 4 against 23 us for each sin or cos of 2048 angles here.
+    and cosine of t / 2 (``sin t = 2 sin(t/2) cos(t/2)``, ``1 - cos t = 2 sin^2(t/2)``,
+    ``sin_cos``), each exact to rounding as t -> 0 with a guarded division: no small-angle
+    series is needed.
     """
     theta = np.sqrt(x * x + y * y + z * z)
     nonzero = theta > 0
     inv = 1.0 / np.where(nonzero, theta, 1.0)
-    u = np.tan(0.25 * theta)
-    u2 = u * u
-    den = 1.0 / (1.0 + u2)
-    half = 2.0 * u * den  # sin(t / 2)
-    a = np.where(nonzero, 2.0 * half * ((1.0 - u2) * den) * inv, 1.0)
+    half, half_cos, _ = sin_cos(0.5 * theta)
+    a = np.where(nonzero, 2.0 * half * half_cos * inv, 1.0)
     hb = half * inv
     b = np.where(nonzero, 2.0 * hb * hb, 0.5)
     c = 1.0 - 2.0 * half * half
@@ -137,13 +144,11 @@ def _traceless_exp_coefficients(Z):
     positive = r3 > 0.0
     q = np.where(positive, j3 / (2.0 * np.where(positive, r3, 1.0)), 0.0)
     # l1 = 2 r cos(g), l3 = 2 r cos(g + 2 pi / 3) for g = arccos(q) / 3 in [0, pi / 3],
-    # both from u = tan(g / 2) (one float64 tan against two cos: see rotation_coefficients);
-    # the two terms of l3 have one sign, so nothing cancels.
-    u = np.tan(np.arccos(np.clip(q, -1.0, 1.0)) / 6.0)
-    den = 1.0 / (1.0 + u * u)
-    cos_g = (1.0 - u * u) * den
+    # both from one tangent (``sin_cos``); the two terms of l3 have one sign, so nothing
+    # cancels.
+    sin_g, cos_g, _ = sin_cos(np.arccos(np.clip(q, -1.0, 1.0)) / 3.0)
     l1 = 2.0 * r * cos_g
-    l3 = -r * (cos_g + _SQRT3 * (2.0 * u * den))
+    l3 = -r * (cos_g + _SQRT3 * sin_g)
     l2 = -l1 - l3
     e2 = np.exp(l2)
     g12 = l1 - l2

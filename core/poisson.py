@@ -734,9 +734,7 @@ def _blended_rotations(W, omega):
         basis = np.stack([np.eye(3).ravel(), K.ravel(), (K @ K).ravel()], axis=1)
         fields = np.empty((3, m))
         fields[0] = 1.0
-        np.sin(theta, out=fields[1])
-        np.cos(theta, out=fields[2])
-        np.subtract(1.0, fields[2], out=fields[2])
+        fields[1], _, fields[2] = kernels.sin_cos(theta)
         return "fields", basis, fields
     return "rows", kernels.rodrigues(*(omega.T @ W))
 

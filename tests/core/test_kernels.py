@@ -63,6 +63,20 @@ def test_rotation_coefficients_match_their_definitions(rng):
     np.testing.assert_allclose(b, 2.0 * (np.sin(0.5 * t) / t) ** 2, rtol=0, atol=TOL)
 
 
+def test_sin_cos_match_numpy_at_every_angle_the_poles_included(rng):
+    """sin, cos and 1 - cos from one tangent of x / 2, whose poles are the odd multiples of
+    pi (there u is ~1e16, never inf, and the quotients still round to sin and cos)."""
+    x = np.concatenate([np.pi * np.arange(-13, 14), rng.uniform(-40.0, 40.0, 2000),
+                        rng.normal(size=50) * 1e-9, [0.0]])
+    s, c, versine = kernels.sin_cos(x)
+    np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=TOL)
+    np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=TOL)
+    # Against 2 sin^2(x / 2), relative: no cancellation near x = 0.
+    np.testing.assert_allclose(versine, 2.0 * np.sin(0.5 * x) ** 2, rtol=1e-14, atol=1e-300)
+    x32 = x.astype(np.float32)
+    assert all(v.dtype == np.float32 for v in kernels.sin_cos(x32))
+
+
 def test_rodrigues_is_exact_at_zero_and_keeps_float32():
     zero = np.zeros(3)
     np.testing.assert_array_equal(kernels.rodrigues(*zero), np.eye(3))
