@@ -724,8 +724,11 @@ class LogExpPlan(CagePlan):
 
         def work(groups):
             # Each group of points blends its parameters and exponentiates them while they
-            # are in cache: 68.5 against 79.5 ms a frame at 100k points here, with the product
-            # on two threads and then the points on one.
+            # are in cache: 68.5 against 79.5 ms a frame at 100k points (with the CSR product
+            # before ``blocksparse``), with the product on two threads and then the points on
+            # one. The exponentials scale poorly over threads (many small numpy calls
+            # contending for the GIL: 34.5 ms on two threads against 20.7 on one at 200k
+            # points), the block products well (15.4 against 24.1 ms).
             with np.errstate(**errors):
                 for group in groups:
                     exponentiate(group, blend(group))
