@@ -84,7 +84,7 @@ from scipy.sparse import vstack as sp_vstack
 
 from . import (_checks, blocksparse, cage_green, cage_mvc, facegraph, kernels, lowrank, mesh,
                polar, so3, sym)
-from .threads import count as thread_count, map_chunks, pool as thread_pool
+from .threads import count as thread_count, map_chunks, one_blas_thread, pool as thread_pool
 
 METHODS = ("mvc", "green", "logexp")
 DEFAULT_CHUNK = 128
@@ -105,9 +105,13 @@ _COLLAPSE = 1e-10
 # float64: float32 weights put ~6e-8 relative noise on the blended parameters from point to
 # point, which shows as ~1e-6 spurious stretch on a fine mesh.
 _WEIGHT_BLOCK = 256
-# Points per group of a log-exp frame: blended and exponentiated together while they are in
-# the cache, the groups shared out among the threads.
-_FRAME_GROUP = 16384
+# Points per group of a log-exp frame: blended and exponentiated together, the groups shared
+# out among the threads. Larger groups make fewer, longer numpy calls for two threads'
+# exponentials to contend over (the GIL between calls), smaller ones stay nearer the cache:
+# at 200k points, interleaved in one process (BLAS on one thread), a frame took 39.2-39.6 /
+# 36.3-36.6 / 35.5-35.9 ms at 16384 / 32768 / 65536 on two threads, 61.7-62.2 / 60.9 /
+# 63.3-63.7 ms on one.
+_FRAME_GROUP = 32768
 
 # What each method does with points outside the cage (the bind warning says it).
 _OUTSIDE = {
@@ -342,17 +346,20 @@ def _localise(shares, cutoff):
 def _logexp_points(blended, inv_total, center, x, origin, strengths, out):
     """Deformed points from blended parameters: one block of points.
 
-    blended : (k, m) rows [omega (3), Y (xx yy zz xy xz yz), b (3), fields...]
+    blended : (k, m) rows [omega (3), Y (xx yy zz xy xz yz), b (3), fields...], normalised
+        by inv_total and centred in place
     inv_total : (m,) one over each point's total weight (the weights' row sums)
     center : (12,) float64 parameter centre; x : (3, m) rest points about the origin
     strengths : (rotation, scale, stretch), each a float or the index of its row
     """
 
-    def row(k):
-        return blended[k] * inv_total
-
-    p = [row(k) + center[k] for k in range(12)]
-    rho, kap, tau = (row(s) if isinstance(s, int) else s for s in strengths)
+    # In place, two calls for all the rows (two per row before, each a new array: on rows of
+    # 32768 points 0.8 against 15 ms per 200k points, the new arrays' allocation most of it);
+    # the caller's share row is normalised with them.
+    blended *= inv_total
+    p = blended[:12]
+    p += center[:12, None]
+    rho, kap, tau = (blended[s] if isinstance(s, int) else s for s in strengths)
     mean = (p[3] + p[4] + p[5]) / 3.0
     stretch = (tau * (p[3] - mean), tau * (p[4] - mean), tau * (p[5] - mean),
                tau * p[6], tau * p[7], tau * p[8])
@@ -701,15 +708,14 @@ class LogExpPlan(CagePlan):
         errors = np.geterr()  # floating-point error handling is per thread: the caller's
 
         weights = self._face_weights
-        gathered = np.ascontiguousarray(M[weights.gather])  # each block's rows of M
+        gathered_t = np.ascontiguousarray(M[weights.gather].T)  # each block's rows of M
 
         def blend(group):
             # The group's parameters ``W @ M`` as (k, points) rows: BLAS products, one per
             # weight block.
             first, last, start, stop = group
-            products = weights.products(gathered, first, last,
-                                        np.empty((stop - start, M.shape[1])))
-            return np.ascontiguousarray(products.T)
+            return weights.products(gathered_t, first, last,
+                                    np.empty((M.shape[1], stop - start)))
 
         def exponentiate(group, blended):
             start, stop = group[2:]
@@ -720,7 +726,7 @@ class LogExpPlan(CagePlan):
             ids = self._order[start:stop]
             result[ids] = points
             if share is not None:
-                share[ids] = blended[bad_row] * inv_total
+                share[ids] = blended[bad_row]  # normalised by _logexp_points
 
         def work(groups):
             # Each group of points blends its parameters and exponentiates them while they
@@ -734,10 +740,14 @@ class LogExpPlan(CagePlan):
                     exponentiate(group, blend(group))
 
         workers = max(1, min(thread_count(), len(self._groups)))
-        if workers == 1:
-            work(self._groups)
-        else:  # BLAS and numpy's loops release the GIL
-            list(thread_pool().map(work, [self._groups[i::workers] for i in range(workers)]))
+        # The block products are small (256 points by ~80 faces by ~13 columns): OpenBLAS's
+        # own threads on them cost more than they gain, beside our workers or alone.
+        with one_blas_thread(rescan=False):
+            if workers == 1:
+                work(self._groups)
+            else:  # BLAS and numpy's loops release the GIL
+                list(thread_pool().map(work,
+                                       [self._groups[i::workers] for i in range(workers)]))
 
         if bad_row is not None:
             blend = _smoothstep(share / _FALLBACK_SHARE)

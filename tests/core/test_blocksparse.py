@@ -24,13 +24,13 @@ def test_products_equal_the_sparse_product(rng, block):
     W = local_rows(rng)
     stored = blocksparse.SupportBlocks(W, block)
     M = rng.normal(size=(W.shape[1], 7))
-    gathered = np.ascontiguousarray(M[stored.gather])
-    out = np.full((W.shape[0], 7), np.nan)
+    gathered_t = np.ascontiguousarray(M[stored.gather].T)
+    out = np.full((7, W.shape[0]), np.nan)
     for first, last in stored.groups(4):
         a, b = stored.starts[first], stored.starts[last]
-        stored.products(gathered, first, last, out[a:b])
+        stored.products(gathered_t, first, last, out[:, a:b])
     # Exact products of the same numbers, summed in another order: a few ulps of the sums.
-    np.testing.assert_allclose(out, W @ M, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(out, (W @ M).T, rtol=0, atol=1e-13)
     np.testing.assert_array_equal(stored.toarray(), W.toarray())
     np.testing.assert_allclose(stored.row_sums(), np.asarray(W.sum(axis=1)).ravel(),
                                rtol=0, atol=1e-13)

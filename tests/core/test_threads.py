@@ -42,3 +42,30 @@ def test_one_blas_thread_limits_and_restores():
     with threads.one_blas_thread():
         assert blas() == [1] * len(before)
     assert blas() == before
+
+
+def test_overlapping_blas_limits_restore_once_the_last_one_ends():
+    # A frame's block inside a bind's (nested), and two that overlap without nesting (a frame
+    # on one thread while a bind's block ends on another): the limit holds until the last one
+    # ends, and then the threads are as they were, not left at 1.
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+
+    def blas():
+        return [p["num_threads"] for p in threadpoolctl.threadpool_info()
+                if p["user_api"] == "blas"]
+
+    before = blas()
+    if not before:
+        pytest.skip("no BLAS library that threadpoolctl knows is loaded")
+    with threads.one_blas_thread():
+        with threads.one_blas_thread(rescan=False):
+            assert blas() == [1] * len(before)
+        assert blas() == [1] * len(before)
+    assert blas() == before
+    first, second = threads.one_blas_thread(), threads.one_blas_thread(rescan=False)
+    first.__enter__()
+    second.__enter__()
+    first.__exit__(None, None, None)
+    assert blas() == [1] * len(before)
+    second.__exit__(None, None, None)
+    assert blas() == before
