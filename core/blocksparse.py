@@ -61,8 +61,9 @@ class SupportBlocks:
         """Rows ``starts[first]:starts[last]`` of ``W @ M``, transposed, into ``out (k,
         rows)``, given ``gathered_t = M[gather].T`` (C-contiguous, float64) for the frame's
         ``M (cols, k)``: the caller's per-point work then reads each of the k quantities as
-        one contiguous row, with no transpose of the products (at 200k points on one thread
-        39.1 against 42.5 ms for a frame's products and the transposing copy after them)."""
+        one contiguous row, with no transpose of the products after them (the products
+        alone, 200k points, one thread: 39.1 against 42.5 ms with the transpose; a whole
+        log-exp frame within the noise)."""
         a0 = self.starts[first]
         o = self.gather_offsets
         for j in range(first, last):

@@ -84,7 +84,7 @@ from scipy.sparse import vstack as sp_vstack
 
 from . import (_checks, blocksparse, cage_green, cage_mvc, facegraph, kernels, lowrank, mesh,
                polar, so3, sym)
-from .threads import count as thread_count, map_chunks, one_blas_thread, pool as thread_pool
+from .threads import count as thread_count, map_chunks, pool as thread_pool
 
 METHODS = ("mvc", "green", "logexp")
 DEFAULT_CHUNK = 128
@@ -108,9 +108,9 @@ _WEIGHT_BLOCK = 256
 # Points per group of a log-exp frame: blended and exponentiated together, the groups shared
 # out among the threads. Larger groups make fewer, longer numpy calls for two threads'
 # exponentials to contend over (the GIL between calls), smaller ones stay nearer the cache:
-# at 200k points, interleaved in one process (BLAS on one thread), a frame took 39.2-39.6 /
-# 36.3-36.6 / 35.5-35.9 ms at 16384 / 32768 / 65536 on two threads, 61.7-62.2 / 60.9 /
-# 63.3-63.7 ms on one.
+# at 200k points, two threads, interleaved in one process, a frame took 53.2-54.1 ms at 16384
+# and 48.3-49.3 ms at 32768; one thread, 61.7-62.2 / 60.9 / 63.3-63.7 ms at 16384 / 32768 /
+# 65536.
 _FRAME_GROUP = 32768
 
 # What each method does with points outside the cage (the bind warning says it).
@@ -353,9 +353,8 @@ def _logexp_points(blended, inv_total, center, x, origin, strengths, out):
     strengths : (rotation, scale, stretch), each a float or the index of its row
     """
 
-    # In place, two calls for all the rows (two per row before, each a new array: on rows of
-    # 32768 points 0.8 against 15 ms per 200k points, the new arrays' allocation most of it);
-    # the caller's share row is normalised with them.
+    # In place, two calls for all the rows rather than two per row, each making a new array
+    # (within the noise of a whole frame; the caller's share row is normalised with them).
     blended *= inv_total
     p = blended[:12]
     p += center[:12, None]
@@ -740,14 +739,10 @@ class LogExpPlan(CagePlan):
                     exponentiate(group, blend(group))
 
         workers = max(1, min(thread_count(), len(self._groups)))
-        # The block products are small (256 points by ~80 faces by ~13 columns): OpenBLAS's
-        # own threads on them cost more than they gain, beside our workers or alone.
-        with one_blas_thread(rescan=False):
-            if workers == 1:
-                work(self._groups)
-            else:  # BLAS and numpy's loops release the GIL
-                list(thread_pool().map(work,
-                                       [self._groups[i::workers] for i in range(workers)]))
+        if workers == 1:
+            work(self._groups)
+        else:  # BLAS and numpy's loops release the GIL
+            list(thread_pool().map(work, [self._groups[i::workers] for i in range(workers)]))
 
         if bad_row is not None:
             blend = _smoothstep(share / _FALLBACK_SHARE)

@@ -87,22 +87,18 @@ def map_chunks(func, n, chunk_size, threads=None, progress=None):
 
 
 @contextlib.contextmanager
-def one_blas_thread(rescan=True):
+def one_blas_thread():
     """BLAS and LAPACK on one thread inside the block, for work whose parallelism is our own
-    workers (``map_chunks``, a log-exp cage frame's groups): OpenBLAS's threads beside them,
-    or called from two workers at once, measured up to twice the CPU time for the same
-    products, and its threads on the small products of a cage frame made a 200k-point log-exp
-    frame 48 against 58 ms. Process-wide while any such block runs (nested or concurrent
-    blocks share one limit, restored when the last one ends); needs the threadpoolctl package
-    (bundled with the extension), and does nothing without it.
-
-    rescan : look for the loaded BLAS libraries again (0.36 ms here; a bind's blocks do).
-        False reuses the libraries found the last time (0.015 ms a block, for per-frame use;
-        numpy's BLAS, the one a frame's products use, is loaded before any of them)."""
+    workers (``map_chunks``): OpenBLAS's threads beside them, or called from two workers at
+    once, measured up to twice the CPU time for the same products. Process-wide while any
+    such block runs: nested or overlapping blocks (two binds on two threads) share one limit,
+    restored when the last of them ends (each restoring what it found left BLAS on one
+    thread for good when they overlapped). Needs the threadpoolctl package (bundled with the
+    extension), and does nothing without it."""
     global _blas_depth, _blas_restore
     with _blas_lock:
         if _blas_depth == 0:
-            _blas_restore = _limit_blas(rescan)
+            _blas_restore = _limit_blas()
         _blas_depth += 1
     try:
         yield
@@ -117,17 +113,13 @@ def one_blas_thread(rescan=True):
 _blas_lock = threading.Lock()
 _blas_depth = 0
 _blas_restore = None
-_blas_controller = None
 
 
-def _limit_blas(rescan):
+def _limit_blas():
     """Limit BLAS to one thread; returns the call that restores the limits found, or None
     without threadpoolctl."""
-    global _blas_controller
     try:
-        from threadpoolctl import ThreadpoolController
+        from threadpoolctl import threadpool_limits
     except ImportError:
         return None
-    if rescan or _blas_controller is None:
-        _blas_controller = ThreadpoolController()
-    return _blas_controller.limit(limits=1, user_api="blas").restore_original_limits
+    return threadpool_limits(1, user_api="blas").restore_original_limits

@@ -45,9 +45,9 @@ def test_one_blas_thread_limits_and_restores():
 
 
 def test_overlapping_blas_limits_restore_once_the_last_one_ends():
-    # A frame's block inside a bind's (nested), and two that overlap without nesting (a frame
-    # on one thread while a bind's block ends on another): the limit holds until the last one
-    # ends, and then the threads are as they were, not left at 1.
+    # A block inside another (nested), and two that overlap without nesting (two binds on two
+    # threads, the first ending first): the limit holds until the last one ends, and then
+    # the threads are as they were, not left at 1.
     threadpoolctl = pytest.importorskip("threadpoolctl")
 
     def blas():
@@ -58,11 +58,11 @@ def test_overlapping_blas_limits_restore_once_the_last_one_ends():
     if not before:
         pytest.skip("no BLAS library that threadpoolctl knows is loaded")
     with threads.one_blas_thread():
-        with threads.one_blas_thread(rescan=False):
+        with threads.one_blas_thread():
             assert blas() == [1] * len(before)
         assert blas() == [1] * len(before)
     assert blas() == before
-    first, second = threads.one_blas_thread(), threads.one_blas_thread(rescan=False)
+    first, second = threads.one_blas_thread(), threads.one_blas_thread()
     first.__enter__()
     second.__enter__()
     first.__exit__(None, None, None)
