@@ -29,34 +29,32 @@ def test_set_count_refuses_what_is_no_count(bad):
         threads.set_count(bad)
 
 
-def test_one_blas_thread_limits_and_restores():
+@pytest.fixture
+def blas():
+    """The thread counts of the loaded BLAS libraries, read anew at each call."""
     threadpoolctl = pytest.importorskip("threadpoolctl")
 
-    def blas():
+    def counts():
         return [p["num_threads"] for p in threadpoolctl.threadpool_info()
                 if p["user_api"] == "blas"]
 
-    before = blas()
-    if not before:
+    if not counts():
         pytest.skip("no BLAS library that threadpoolctl knows is loaded")
+    return counts
+
+
+def test_one_blas_thread_limits_and_restores(blas):
+    before = blas()
     with threads.one_blas_thread():
         assert blas() == [1] * len(before)
     assert blas() == before
 
 
-def test_overlapping_blas_limits_restore_once_the_last_one_ends():
+def test_overlapping_blas_limits_restore_once_the_last_one_ends(blas):
     # A block inside another (nested), and two that overlap without nesting (two binds on two
     # threads, the first ending first): the limit holds until the last one ends, and then
     # the threads are as they were, not left at 1.
-    threadpoolctl = pytest.importorskip("threadpoolctl")
-
-    def blas():
-        return [p["num_threads"] for p in threadpoolctl.threadpool_info()
-                if p["user_api"] == "blas"]
-
     before = blas()
-    if not before:
-        pytest.skip("no BLAS library that threadpoolctl knows is loaded")
     with threads.one_blas_thread():
         with threads.one_blas_thread():
             assert blas() == [1] * len(before)
