@@ -112,13 +112,20 @@ def inv(A):
 BLOCK = 1 << 17
 
 
-def by_blocks(fn, x, trailing):
+def by_blocks(fn, x, trailing, out=None):
     """``fn(x)`` for a function that treats the items along the first axis of ``x``
     independently, evaluated over blocks of ``BLOCK`` items into one float64 array
-    ``(len(x),) + trailing``: the same values, with the temporaries of one block at a time."""
-    if len(x) <= BLOCK:
+    ``(len(x),) + trailing``: the same values, with the temporaries of one block at a time.
+    ``out``: a float64 array of that shape to write them into (memory the caller has done
+    with; ``fn`` must not read it)."""
+    if out is not None:
+        if out.shape != (len(x),) + tuple(trailing) or out.dtype != np.float64:
+            raise ValueError(f"out: expected a float64 array of shape "
+                             f"{(len(x),) + tuple(trailing)}, got {out.dtype} {out.shape}")
+    elif len(x) <= BLOCK:
         return fn(x)
-    out = np.empty((len(x),) + tuple(trailing))
+    else:
+        out = np.empty((len(x),) + tuple(trailing))
     for lo in range(0, len(x), BLOCK):
         out[lo:lo + BLOCK] = fn(x[lo:lo + BLOCK])
     return out

@@ -145,7 +145,7 @@ def _nearest_turn(faces, parent, angle, axis, tiny):
     angle[faces] += TWO_PI * np.round((along - angle[faces]) / TWO_PI)
 
 
-def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
+def consistent_twists(R, adjacency, areas, turns=0, reliable=None, overwrite_R=False):
     """Face rotations on branches consistent over the face graph, as turns about axes and a
     remainder: ``R_f = R_{a_f}(phi_f) exp(hat psi_f)``.
 
@@ -171,6 +171,9 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
     the least tearing. Components with extra ``turns`` keep the twist lifting (its axis is
     where the turns go). The twist lifting is then shifted to the least total turn plus the
     user's ``turns``.
+
+    ``overwrite_R=True`` lets the half-way rotations reuse R's memory once the liftings no
+    longer need it (R then holds no rotations of the caller's: 144 MB at 1M vertices).
 
     Returns
     -------
@@ -200,7 +203,9 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
         # large one just as much, with a shortest-path tree's depth (936 levels there).
         count, labels, pred, levels = facegraph.spanning_forest(m, adjacency, cost=cost ** 8,
                                                                 root_key=theta)
-    unit = omega / np.where(theta > 1e-12, theta, 1.0)[:, None]
+    del cost
+    unit = np.divide(omega, np.where(theta > 1e-12, theta, 1.0)[:, None], out=omega)
+    del omega  # unit took its memory: at 1M vertices each (m, 3) array here is 48 MB
 
     # Twist lifting.
     dominant = _dominant_axes(labels, count, areas * theta * theta, unit)
@@ -212,7 +217,9 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
         np.swapaxes(so3.exp(phi[f, None] * axes[f]), -1, -2) @ R[f]), np.arange(m), (3,))
     # Vector lifting (both vector fields as an axis and an angle that gains whole turns).
     psi_angle, psi_axis = _angle_axis(psi)
-    angle, lifted_axes = theta.copy(), unit.copy()
+    del psi
+    angle, lifted_axes = theta.copy(), unit
+    del unit
     tiny = theta <= 1e-12
     psi_tiny = psi_angle <= 1e-12
     for faces in levels[1:]:  # a long chain: a minimum spanning tree can be 20,000 deep
@@ -220,14 +227,15 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
         phi[faces] += TWO_PI * np.round((phi[parent] - phi[faces]) / TWO_PI)
         _nearest_turn(faces, parent, psi_angle, psi_axis, psi_tiny)
         _nearest_turn(faces, parent, angle, lifted_axes, tiny)
-    psi = psi_angle[:, None] * psi_axis
-    lifted = angle[:, None] * lifted_axes
+    psi = np.multiply(psi_angle[:, None], psi_axis, out=psi_axis)
+    lifted = np.multiply(angle[:, None], lifted_axes, out=lifted_axes)
+    del psi_axis, lifted_axes
     # Orient each axis so its component turns positively about it: extra turns then add to
     # the turn the shapes show.
     heading = np.bincount(labels, weights=areas * phi, minlength=count)
     flip = np.where(heading < 0, -1.0, 1.0)[labels]
     phi *= flip
-    axes = axes * flip[:, None]
+    axes *= flip[:, None]  # a gathered copy of the dominant axes: the function's own
     phi += TWO_PI * _least_turns(labels, count, areas, phi, turns)
 
     angle = np.linalg.norm(lifted, axis=1)
@@ -240,9 +248,15 @@ def consistent_twists(R, adjacency, areas, turns=0, reliable=None):
                                                                             adjacency),
                            minlength=count)
 
-    twist_tear = tearing(_checks.by_blocks(lambda f: so3.exp(0.5 * phi[f, None] * axes[f])
-                                           @ so3.exp(0.5 * psi[f]), np.arange(m), (3, 3)))
-    vector_tear = tearing(so3.exp(0.5 * lifted))
+    half = R if overwrite_R and R.dtype == np.float64 and R.flags.c_contiguous else None
+    del R
+    half = _checks.by_blocks(lambda f: so3.exp(0.5 * phi[f, None] * axes[f])
+                             @ so3.exp(0.5 * psi[f]), np.arange(m), (3, 3), out=half)
+    twist_tear = tearing(half)
+    half = _checks.by_blocks(lambda f: so3.exp(0.5 * lifted[f]), np.arange(m), (3, 3),
+                             out=half)  # the twist's, done with
+    vector_tear = tearing(half)
+    del half
     extra = np.broadcast_to(np.asarray(turns, dtype=np.int64), (count,)) != 0
     vector = (vector_tear < twist_tear * (1.0 - 1e-9)) & ~extra
     if np.any(vector):
@@ -260,15 +274,18 @@ _SLIVER_QUALITY = 0.05
 _SLIVER_CONDITION = 50.0
 
 
-def _twists(R, faces, rest, rotation_consistency, turns, reliable, adjacency=None):
+def _twists(R, faces, rest, rotation_consistency, turns, reliable, adjacency=None,
+            overwrite_R=False):
     """``consistent_twists`` of face rotations R over the faces of ``rest``; without rotation
     consistency the principal rotation vector is the turn (``psi = 0``): the variant shown to
     fold. ``adjacency``: the faces' ``mesh.face_adjacency`` when the caller has it (a blend
-    binds every key over the same faces). Returns ``phi, psi, axes, labels``."""
+    binds every key over the same faces). ``overwrite_R``: as in ``consistent_twists``.
+    Returns ``phi, psi, axes, labels``."""
     if rotation_consistency:
         if adjacency is None:
             adjacency = mesh.face_adjacency(faces)
-        return consistent_twists(R, adjacency, mesh.face_areas(rest, faces), turns, reliable)
+        return consistent_twists(R, adjacency, mesh.face_areas(rest, faces), turns, reliable,
+                                 overwrite_R)
     omega = so3.log_trusted(R)
     phi = np.linalg.norm(omega, axis=-1)
     axes = np.where((phi > 0)[:, None], omega / np.where(phi > 0, phi, 1.0)[:, None],
@@ -295,7 +312,7 @@ def face_twist_parameters(source, target, faces, rotation_consistency=True, turn
                 & (mesh.face_quality(target, faces) >= _SLIVER_QUALITY)
                 & (sigma[:, -1] * _SLIVER_CONDITION > sigma[:, 0]))
     phi, psi, axes, labels = _twists(R, faces, source, rotation_consistency, turns, reliable,
-                                     adjacency)
+                                     adjacency, overwrite_R=True)
     # A direction collapsed in the target has sigma 0 (or -1e-17 from rounding).
     return phi, psi, axes, (np.log(np.maximum(sigma, 1e-300)), Q), labels, ~reliable
 
@@ -456,23 +473,46 @@ class _PartedKernel:
     Subclasses compute each part's products ``A_f h_fk`` as (3 coordinates, 2 corners, m').
     """
 
-    def _split(self, field, dtype, arrays, groups=None):
-        """Store contiguous per-part copies of ``arrays`` (name -> (..., m) array): halves of
-        the face order, or the two index arrays ``groups`` gives for them."""
+    def _groups(self, field, dtype, groups=None):
+        """The parts' faces: halves of the face order, or the two index arrays ``groups``
+        gives for them (one part for small meshes or one thread)."""
         m = len(field.faces)
         self.n, self.dtype = field.n, dtype
         self._lock = threading.Lock()
         count = 2 if m >= _PARALLEL_FACES and thread_count() > 1 else 1
         if count == 1:
-            groups = [slice(0, m)]
-        elif groups is None:
+            return [slice(0, m)]
+        if groups is None:
             bounds = np.linspace(0, m, count + 1).astype(np.int64)
             groups = [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]
-        self.groups = groups
+        return groups
+
+    def _split(self, field, dtype, arrays, groups=None):
+        """Store contiguous per-part copies of ``arrays`` (name -> (..., m) array)."""
+        self.groups = self._groups(field, dtype, groups)
         self.parts = []
-        for faces in groups:
+        for faces in self.groups:
             part = {name: np.ascontiguousarray(a[..., faces], dtype=dtype)
                     for name, a in arrays.items()}
+            part["scatter"] = field.corner_scatter(faces, dtype)
+            self.parts.append(part)
+
+    def _split_by_blocks(self, field, dtype, shapes, fill):
+        """``_split`` of arrays made block by block of faces: ``fill(faces)`` gives, for a
+        slice of the faces, name -> (..., k) array of the leading shape ``shapes[name]``.
+        The parts are halves of the face order; only one block's temporaries (float64) are
+        alive at a time, not arrays of every face (at 1M vertices they made the bind's peak:
+        about 0.9 GB above what the kernel keeps)."""
+        self.groups = self._groups(field, dtype)
+        self.parts = []
+        for faces in self.groups:
+            size = faces.stop - faces.start
+            part = {name: np.empty(tuple(shape) + (size,), dtype=dtype)
+                    for name, shape in shapes.items()}
+            for lo in range(faces.start, faces.stop, _checks.BLOCK):
+                hi = min(lo + _checks.BLOCK, faces.stop)
+                for name, block in fill(slice(lo, hi)).items():
+                    part[name][..., lo - faces.start:hi - faces.start] = block
             part["scatter"] = field.corner_scatter(faces, dtype)
             self.parts.append(part)
 
@@ -549,33 +589,47 @@ class _FrameKernel(_PartedKernel):
 
         m = len(phi)
         self.linear = interpolation == "linear_stretch"
-        theta = np.linalg.norm(psi, axis=1)
-        turning = theta > 0
-        unit = np.where(turning[:, None], psi / np.where(turning, theta, 1.0)[:, None], axes)
-        halves = np.stack([0.5 * phi, 0.5 * theta])  # (2, m)
-        zero = np.zeros((m, 1))
-        basis = np.stack([  # (4 terms, m, 4): 1, u, a, a u (pure quaternions as (0, v))
-            np.broadcast_to([1.0, 0.0, 0.0, 0.0], (m, 4)),
-            np.hstack([zero, unit]),
-            np.hstack([zero, axes]),
-            np.hstack([-np.einsum("md,md->m", axes, unit)[:, None], np.cross(axes, unit)])])
+        # _linear_share(mu) > 0 exactly where |mu| > _LINEAR_FROM
+        self.blended = bool(np.any(np.abs(mu) > _LINEAR_FROM))
         h = field.corner_gradients  # (2 corners, 3, m)
-        if self.linear:
-            S = (E * np.exp(mu)[:, None, :]) @ np.swapaxes(E, -1, -2)
-            vectors = np.stack([h, np.einsum("mcd,kdm->kcm", S, h)])  # [t^0 | t^1, k, d, m]
-        else:
-            # E made proper (an eigenvector's sign is free), then folded into B_j as a
-            # quaternion.
-            E = E * np.where(_checks.det(E) < 0, -1.0, 1.0)[:, None, None]
-            basis = quaternion.multiply(basis, quaternion.from_matrix(E)[None])
-            vectors = np.einsum("mdi,kdm->ikm", E, h)  # E^T h_k, [eigen i, corner k, m]
-        alpha = _linear_share(mu)
-        self.blended = bool(np.any(alpha > 0))
-        arrays = {"halves": halves, "basis": np.transpose(basis, (0, 2, 1)),
-                  "mu": np.maximum(mu, _LOG_STRETCH_FLOOR).T, "vectors": vectors}
+
+        def fill(f):
+            phi_f, axes_f, mu_f = phi[f], axes[f], mu[f]
+            k = len(phi_f)
+            theta = np.linalg.norm(psi[f], axis=1)
+            turning = theta > 0
+            unit = np.where(turning[:, None], psi[f] / np.where(turning, theta, 1.0)[:, None],
+                            axes_f)
+            zero = np.zeros((k, 1))
+            basis = np.stack([  # (4 terms, k, 4): 1, u, a, a u (pure quaternions as (0, v))
+                np.broadcast_to([1.0, 0.0, 0.0, 0.0], (k, 4)),
+                np.hstack([zero, unit]),
+                np.hstack([zero, axes_f]),
+                np.hstack([-np.einsum("md,md->m", axes_f, unit)[:, None],
+                           np.cross(axes_f, unit)])])
+            h_f = h[..., f]
+            if self.linear:
+                S = (E[f] * np.exp(mu_f)[:, None, :]) @ np.swapaxes(E[f], -1, -2)
+                vectors = np.stack([h_f, np.einsum("mcd,kdm->kcm", S, h_f)])
+            else:
+                # E made proper (an eigenvector's sign is free), then folded into B_j as a
+                # quaternion.
+                E_f = E[f] * np.where(_checks.det(E[f]) < 0, -1.0, 1.0)[:, None, None]
+                basis = quaternion.multiply(basis, quaternion.from_matrix(E_f)[None])
+                vectors = np.einsum("mdi,kdm->ikm", E_f, h_f)  # E^T h_k, [eigen i, corner k]
+            block = {"halves": np.stack([0.5 * phi_f, 0.5 * theta]),
+                     "basis": np.transpose(basis, (0, 2, 1)),
+                     "mu": np.maximum(mu_f, _LOG_STRETCH_FLOOR).T, "vectors": vectors}
+            if self.blended and not self.linear:
+                block.update(alpha=_linear_share(mu_f).T, sigma=np.exp(mu_f).T)
+            return block
+
+        shapes = {"halves": (2,), "basis": (4, 4), "mu": (3,),
+                  "vectors": (2, 2, 3) if self.linear else (3, 2)}
         if self.blended and not self.linear:
-            arrays.update(alpha=alpha.T, sigma=np.exp(mu).T)
-        self._split(field, np.float32 if m >= _FLOAT32_FACES else np.float64, arrays)
+            shapes.update(alpha=(3,), sigma=(3,))
+        self._split_by_blocks(field, np.float32 if m >= _FLOAT32_FACES else np.float64,
+                              shapes, fill)
 
     def _products(self, t, part):
         """(3 coordinates, 2 corners, m') products, in the part's own work arrays (made at its
@@ -1273,7 +1327,8 @@ def _correction_parameters(basis, parent, key, faces, rotation_consistency, turn
                 & (mesh.face_quality(key, faces) >= _SLIVER_QUALITY)
                 & (sigma_p[:, -1] * _SLIVER_CONDITION > sigma_p[:, 0])
                 & (sigma_k[:, -1] * _SLIVER_CONDITION > sigma_k[:, 0]))
-    phi, psi, axes, _ = _twists(R, faces, basis, rotation_consistency, 0, reliable, adjacency)
+    phi, psi, axes, _ = _twists(R, faces, basis, rotation_consistency, 0, reliable, adjacency,
+                                overwrite_R=True)
 
     def stretch(sigma, V):
         return (V * sigma[:, None, :]) @ np.swapaxes(V, -1, -2)

@@ -121,6 +121,7 @@ class DirichletSolver:
             factor = _Cholesky(self._K) if self.backend == "cholesky" else _SuperLU(self._K)
             with _FACTORS_LOCK:
                 _FACTORS[key] = factor
+        self._K = None  # the factor holds what solves need (84 MB at 1M vertices)
         return factor
 
     def solve(self, rhs, fixed_values, overwrite_rhs=False):
