@@ -71,3 +71,81 @@ def test_laplacian_assembly_leaves_loose_vertices_out_and_stays_symmetric(rng):
     assert abs(L - L.T).max() == 0.0
     dense = L.toarray()
     assert np.abs(dense.sum(axis=1)).max() <= 1e-12 * np.abs(dense).max()
+
+
+def test_by_blocks_writes_into_the_array_it_is_given(rng):
+    x = rng.normal(size=(COUNT, 3))
+    out = np.full((COUNT, 3), np.nan)
+    got = _checks.by_blocks(np.sin, x, (3,), out=out)
+    assert got is out
+    assert np.abs(out - np.sin(x)).max() <= EXACT
+    small = np.empty((10, 3))  # a single block still goes into out
+    assert _checks.by_blocks(np.cos, x[:10], (3,), out=small) is small
+    with pytest.raises(ValueError, match="out: expected a float64 array of shape"):
+        _checks.by_blocks(np.sin, x, (3,), out=np.empty((COUNT, 3), dtype=np.float32))
+
+
+def _twisted_tube():
+    """A tube twisted 270 deg and bent, 32 x 400 quads: 25,600 faces, past the threshold of
+    two float32 parts (morph._PARALLEL_FACES, morph._FLOAT32_FACES)."""
+    import morph_meshes as mm
+
+    V, F = mm.capped_tube(radius=0.5, length=4.0, around=32, along=400)
+    th = np.radians(270.0) * V[:, 0] / 4.0
+    T = V.copy()
+    T[:, 1] = np.cos(th) * V[:, 1] - np.sin(th) * V[:, 2]
+    T[:, 2] = np.sin(th) * V[:, 1] + np.cos(th) * V[:, 2]
+    T[::7] *= 1.0 + 30.0 * np.abs(np.sin(V[::7, :1]))  # some stretches past the linear blend
+    return V, mm.bend(T, np.radians(120.0), 4.0), F
+
+
+# Blocks this short split the tube's faces into many, none aligned with its two parts.
+SHORT_BLOCK = 3001
+
+
+def _bound_parts(monkeypatch, block):
+    V, T, F = _twisted_tube()
+    monkeypatch.setattr(_checks, "BLOCK", block)
+    plans = [morph.bind(V, T, F, interpolation=i) for i in morph.INTERPOLATIONS]
+    return V, plans, [[{k: a for k, a in part.items() if k not in ("scatter", "work")}
+                       for part in plan._kernel.parts] for plan in plans]
+
+
+def test_the_frame_kernel_made_by_blocks_is_the_one_made_at_once(monkeypatch):
+    """The kernel's arrays are built a block of faces at a time into the parts (issue 15:
+    built for every face at once they were the 1M bind's peak, 0.9 GB): the same numbers
+    to the last bit as with one block over the whole mesh, and so the same frames."""
+    _, whole_plans, whole = _bound_parts(monkeypatch, 10 ** 9)
+    _, short_plans, short = _bound_parts(monkeypatch, SHORT_BLOCK)
+    assert len(whole[0]) == 2  # two parts
+    assert whole_plans[0]._kernel.blended  # the stretches past 8x are in the kernel
+    for a, b in zip(whole, short):
+        for pa, pb in zip(a, b):
+            assert pa.keys() == pb.keys()
+            for name in pa:
+                assert pa[name].dtype == pb[name].dtype == np.float32
+                np.testing.assert_array_equal(pa[name], pb[name])
+    for pa, pb in zip(whole_plans, short_plans):
+        for t in (0.4, 1.0, 1.7):
+            np.testing.assert_array_equal(pa.evaluate(t), pb.evaluate(t))
+
+
+def test_consistent_twists_overwriting_R_gives_the_same_twists(monkeypatch):
+    """``overwrite_R=True`` (the bind's own SVD output) lends R's memory to the half-way
+    rotations: the twists are those of a call that leaves R alone, by blocks or not."""
+    from core import mesh, polar
+
+    V, T, F = _twisted_tube()
+    R, _, _ = polar.decompose_spectral(mesh.affine_maps(V, T, F))
+    adjacency, areas = mesh.face_adjacency(F), mesh.face_areas(V, F)
+    monkeypatch.setattr(_checks, "BLOCK", 10 ** 9)
+    want = morph.consistent_twists(R, adjacency, areas, 1)
+    kept = R.copy()
+    assert np.array_equal(R, kept)  # left alone without overwrite_R
+    for block in (10 ** 9, SHORT_BLOCK):
+        monkeypatch.setattr(_checks, "BLOCK", block)
+        R_work = kept.copy()
+        got = morph.consistent_twists(R_work, adjacency, areas, 1, overwrite_R=True)
+        assert not np.array_equal(R_work, kept)  # its memory was used
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g, w)
