@@ -479,6 +479,10 @@ class _LinearPlan(CagePlan):
         self._rest_about = np.ascontiguousarray((points - self._fit_origin)[coordinates.order].T)
         self._rest_rows = self._rows(cage_vertices) - np.where(
             np.arange(coordinates.rows)[:, None] < len(cage_vertices), self._fit_origin, 0.0)
+        # The frame's two (3, n) products, kept between frames (one frame at a time). Made
+        # afresh each frame they cost page faults: at 200k points, in one process after the
+        # bind, alternating, 13.5 against 9.3 ms a frame, 1627 against 183 faults.
+        self._work, self._work_lock = None, threading.Lock()
 
     def _rows(self, V):
         return V
@@ -496,12 +500,17 @@ class _LinearPlan(CagePlan):
         # The affine part over (3, n) rows, then the residual's product, both in the stored
         # order; each coordinate goes back to the points' order in the one last pass (at 200k
         # points: 7.7 ms for these steps against 16 ms as row updates of the reordered product).
-        out = np.dot(linear.T, self._rest_about)
-        out += moved[:, None]
-        out += stored.apply(residual, in_order=False)
         result = np.empty((self.n_points, 3))
-        for k in range(3):
-            result[:, k] = out[k][stored.inverse]
+        with self._work_lock:
+            if self._work is None:
+                self._work = (np.empty((3, self.n_points)),
+                              np.empty((3, self.n_points), dtype=np.float32))
+            out, ordered = self._work
+            np.dot(linear.T, self._rest_about, out=out)
+            out += moved[:, None]
+            out += stored.apply(residual, in_order=False, out=ordered)
+            for k in range(3):
+                np.take(out[k], stored.inverse, out=result[:, k])
         return result
 
 

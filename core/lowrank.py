@@ -145,10 +145,12 @@ class BlockLowRank:
     def nbytes(self):
         return self.bases.nbytes + sum(c.nbytes for c in self._coefs) + 2 * self.order.nbytes
 
-    def apply(self, Q, in_order=True):
+    def apply(self, Q, in_order=True, out=None):
         """``(C^T Q)^T``, (d, n) float32 in the points' own order, for ``Q (rows, d)``;
         ``in_order=False``: in the stored order (point ``order[j]`` in column j), for callers
-        that put the points back in their order once, in their own last pass.
+        that put the points back in their order once, in their own last pass. ``out``: a
+        C-contiguous (d, n) float32 array for the stored-order product (a caller's work
+        array, kept between frames).
 
         Per block, one vector-matrix product per column of Q: the block's coefficients are
         read from memory once and from the cache for the other columns (an (m, r) x (r, 3)
@@ -158,7 +160,13 @@ class BlockLowRank:
             raise ValueError(f"Q: expected {self.rows} rows, got shape {Q.shape}")
         Y = np.ascontiguousarray((self.bases @ Q.astype(np.float32)).T)  # (d, sum of ranks)
         d = len(Y)
-        ordered = np.empty((d, self.n), dtype=np.float32)
+        if out is None:
+            ordered = np.empty((d, self.n), dtype=np.float32)
+        elif out.shape != (d, self.n) or out.dtype != np.float32 or not out.flags.c_contiguous:
+            raise ValueError(f"out: expected a C-contiguous float32 array of shape "
+                             f"({d}, {self.n}), got {out.dtype} {out.shape}")
+        else:
+            ordered = out
         o = self.offsets
         for b, coef in enumerate(self._coefs):
             s = b * self.block

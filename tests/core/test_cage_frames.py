@@ -137,3 +137,35 @@ def test_logexp_frames_over_several_point_blocks(rng, monkeypatch, workers):
         whole = b.evaluate(V, **strengths)
         assert rel_err(whole[few], alone.evaluate(V, **strengths)) <= 1e-12
     assert b.last_warnings  # the inverted pose went through the fallback
+
+
+@pytest.mark.parametrize("method", ["mvc", "green"])
+def test_a_frame_leaves_earlier_frames_alone_and_threads_agree(bindings, method):
+    """The mean value and Green frames keep their two (3, n) products between frames (issue
+    15: made afresh they cost page faults). A returned frame is the caller's: a later frame
+    does not change it, and frames asked for from two threads at once are the frames asked for
+    one at a time."""
+    import threading
+
+    binding = bindings[method]
+    poses = [bend(CAGE_V, a) for a in (0.3, 1.0, 2.5, 0.7)]
+    alone = [binding.evaluate(V) for V in poses]
+    kept = [a.copy() for a in alone]
+    binding.evaluate(bend(CAGE_V, 1.7))
+    for a, k in zip(alone, kept):
+        np.testing.assert_array_equal(a, k)
+    got = [[None] * len(poses) for _ in range(2)]
+
+    def run(slot):
+        for _ in range(20):
+            for i, V in enumerate(poses):
+                got[slot][i] = binding.evaluate(V)
+
+    threads = [threading.Thread(target=run, args=(s,)) for s in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for slot in got:
+        for g, k in zip(slot, kept):
+            np.testing.assert_array_equal(g, k)

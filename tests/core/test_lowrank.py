@@ -112,3 +112,9 @@ def test_block_product_in_the_points_own_order(rng):
                                atol=2 * lowrank.TOLERANCE * np.linalg.norm(C, axis=0).max())
     with pytest.raises(ValueError, match="rows"):
         stored.apply(Q[:-1])
+    # Into a caller's work array, in the stored order: the same numbers, and the array back.
+    work = np.full((3, n), np.nan, dtype=np.float32)
+    assert stored.apply(Q, in_order=False, out=work) is work
+    np.testing.assert_array_equal(work[:, stored.inverse], stored.apply(Q))
+    with pytest.raises(ValueError, match="out: expected a C-contiguous float32"):
+        stored.apply(Q, out=np.empty((3, n)))
